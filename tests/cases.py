@@ -67,3 +67,47 @@ position = [0.0, 0.0, -10.0]
 [riser.top]
 position = [13.0, 0.0, -10.0]
 """ + extra
+
+
+def pendulum_beam(segments=10, ea=1.0e5):
+    """A tensioned pinned-pinned beam in air, no gravity, no damping."""
+    l0 = 13.0 / (1 + 1000.0 / ea)
+    return AIR.format(g=0.0) + f"""
+[riser]
+length = {l0!r}
+segments = {segments}
+outer_diameter = 0.05
+mass_per_length = 2.5
+axial_stiffness = {ea}
+bending_stiffness = 30.0
+[riser.bottom]
+position = [0.0, 0.0, -10.0]
+[riser.top]
+position = [13.0, 0.0, -10.0]
+"""
+
+
+def forced_riser():
+    """A short vertical riser in a current with a surging top: drag, added mass and
+    bending all matter for the top tension."""
+    return """
+[environment]
+water_depth = 60.0
+[environment.current]
+profile = "uniform"
+surface_speed = 0.8
+[riser]
+length = 45.0
+segments = 6
+outer_diameter = 0.3
+inner_diameter = 0.2
+youngs_modulus = 2.0e9
+[riser.bottom]
+position = [0.0, 0.0, -55.0]
+[riser.top]
+position = [0.0, 0.0, -9.8]
+motion = { amplitude = [1.0, 0.5, 0.0], period = 3.0 }
+[hydrodynamics]
+drag_normal = 1.1
+added_mass_normal = 0.9
+"""

@@ -12,7 +12,7 @@ from vivjax.results import dynamic_results
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
 
-from cases import AIR
+from cases import forced_riser, pendulum_beam
 from support import model_from, straight
 
 ENERGY_TOL = 1e-6
@@ -65,24 +65,6 @@ def test_weightless_riser_stays_at_rest():
     assert float(jnp.max(jnp.abs(sol.ys.velocity))) == 0.0
 
 
-def pendulum_beam(segments=10, ea=1.0e5):
-    """A tensioned pinned-pinned beam in air, no gravity, no damping."""
-    l0 = 13.0 / (1 + 1000.0 / ea)
-    return AIR.format(g=0.0) + f"""
-[riser]
-length = {l0!r}
-segments = {segments}
-outer_diameter = 0.05
-mass_per_length = 2.5
-axial_stiffness = {ea}
-bending_stiffness = 30.0
-[riser.bottom]
-position = [0.0, 0.0, -10.0]
-[riser.top]
-position = [13.0, 0.0, -10.0]
-"""
-
-
 def test_energy_conserved_over_100_periods():
     text = pendulum_beam(segments=6)
     _, model, _ = model_from(text)
@@ -106,32 +88,6 @@ def test_energy_conserved_over_100_periods():
     print(f"energy drift over 100 periods: {drift:.2e} of the vibration energy")
     assert vibration > 0
     assert drift < ENERGY_TOL
-
-
-def forced_riser():
-    """A short vertical riser in a current with a surging top: drag, added mass and
-    bending all matter for the top tension."""
-    return """
-[environment]
-water_depth = 60.0
-[environment.current]
-profile = "uniform"
-surface_speed = 0.8
-[riser]
-length = 45.0
-segments = 6
-outer_diameter = 0.3
-inner_diameter = 0.2
-youngs_modulus = 2.0e9
-[riser.bottom]
-position = [0.0, 0.0, -55.0]
-[riser.top]
-position = [0.0, 0.0, -9.8]
-motion = { amplitude = [1.0, 0.5, 0.0], period = 3.0 }
-[hydrodynamics]
-drag_normal = 1.1
-added_mass_normal = 0.9
-"""
 
 
 @pytest.fixture(scope="module")

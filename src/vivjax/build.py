@@ -58,6 +58,7 @@ class SimulationSettings:
     atol: float
     max_steps: int | None
     chunk_outputs: int
+    time_step: float | None
     statics_tolerance: float
     statics_max_iterations: int
     statics_load_steps: int
@@ -325,6 +326,7 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         atol=sim["atol"],
         max_steps=sim["max_steps"],
         chunk_outputs=sim["chunk_outputs"],
+        time_step=sim["time_step"],
         statics_tolerance=st["tolerance"],
         statics_max_iterations=st["max_iterations"],
         statics_load_steps=st["load_steps"],

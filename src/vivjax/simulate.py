@@ -25,8 +25,10 @@ from tqdm.auto import tqdm
 from ._precision import require_x64
 from .dynamics import State, rhs
 from .model import Model
+from .verlet import VelocityVerlet, stable_time_step
 
 SOLVERS = {
+    "verlet": VelocityVerlet,
     "dopri5": diffrax.Dopri5,
     "tsit5": diffrax.Tsit5,
     "dopri8": diffrax.Dopri8,
@@ -73,21 +75,27 @@ def solve_dynamics(
     atol: float = 1e-8,
     max_steps: int = 100_000,
     dt0=None,
+    constant_step: bool = False,
     adjoint: diffrax.AbstractAdjoint | None = None,
     throw: bool = True,
 ) -> diffrax.Solution:
     """Integrate from ``y0`` at ``t0`` to ``t1``, saving at ``ts``. Jittable and
     differentiable (``RecursiveCheckpointAdjoint`` by default, memory bounded by
     ``max_steps``). ``solver`` names a diffrax solver (see :data:`SOLVERS`); implicit
-    solvers (``kvaerno5``) use a PID controller too. ``dt0`` given and ``rtol = 0`` gives a
-    constant step."""
+    solvers (``kvaerno5``) use a PID controller too. ``constant_step`` (or ``rtol = 0``)
+    with ``dt0`` gives a constant step ``dt0``. ``verlet`` always runs at a constant step:
+    ``dt0``, by default :func:`vivjax.verlet.stable_time_step` (rtol and atol unused)."""
     # barriers stop XLA from fusing work across the Runge-Kutta stages (measured 4-5x on
     # the seed riser's right-hand side, experiments/bench/profile_rhs.py)
     barrier = jax.lax.optimization_barrier
     term = diffrax.ODETerm(lambda t, y, m: barrier(rhs(t, barrier(y), m)))
     if solver not in SOLVERS:
         raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
-    if rtol == 0 and dt0 is not None:
+    if solver == "verlet":
+        controller = diffrax.ConstantStepSize()
+        if dt0 is None:
+            dt0 = stable_time_step(model)
+    elif (constant_step or rtol == 0) and dt0 is not None:
         controller = diffrax.ConstantStepSize()
     else:
         controller = diffrax.PIDController(rtol=rtol, atol=atol)
@@ -108,9 +116,10 @@ def solve_dynamics(
 
 
 @eqx.filter_jit
-def _chunk(model, y0, t0, t1, ts, solver, rtol, atol, max_steps):
+def _chunk(model, y0, t0, t1, ts, solver, rtol, atol, max_steps, dt0):
     sol = solve_dynamics(model, y0, t0, t1, ts, solver=solver, rtol=rtol, atol=atol,
-                         max_steps=max_steps, throw=False)
+                         max_steps=max_steps, dt0=dt0, constant_step=dt0 is not None,
+                         throw=False)
     return sol.ys, sol.result == diffrax.RESULTS.successful, sol.stats["num_steps"]
 
 
@@ -133,6 +142,7 @@ def simulate(
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int | None = None,
+    time_step: float | None = None,
     chunk_outputs: int = 50,
     t_start: float = 0.0,
     start_index: int = 0,
@@ -145,7 +155,10 @@ def simulate(
     Output k (1-based) is at ``t_start + (start_index + k) * output_interval``, and the state
     ``y0`` is the one at output ``start_index``: a resumed run passes the index of its
     checkpoint, so its times and chunk boundaries are bit-for-bit those of an uninterrupted
-    run. Raises :class:`SimulationError` if a chunk fails."""
+    run. ``time_step`` runs the solver at that constant step; ``verlet`` always runs at a
+    constant step, by default :func:`vivjax.verlet.stable_time_step`, rounded down so that
+    a whole number of steps fits in ``output_interval`` (outputs fall on step ends). Raises
+    :class:`SimulationError` if a chunk fails."""
     require_x64()
     n_out = int(round(duration / output_interval))
     if n_out < 1:
@@ -154,6 +167,12 @@ def simulate(
     t_end = t_start + (start_index + n_out) * output_interval
     if max_steps is None:
         max_steps = default_max_steps(model, chunk * output_interval)
+    dt0 = None
+    if solver == "verlet" or time_step is not None:
+        step = float(stable_time_step(model)) if time_step is None else float(time_step)
+        if solver == "verlet":
+            step = output_interval / np.ceil(output_interval / step * (1 - 1e-12))
+        dt0 = jnp.asarray(step)
     times, pos, vel, lift = [], [], [], []
     steps = 0
     y = y0
@@ -167,12 +186,13 @@ def simulate(
         ts_np = np.minimum(t_start + (first + k) * output_interval, t_end)
         t1 = float(ts_np[-1])
         ys, ok, nsteps = _chunk(model, y, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts_np),
-                                solver, rtol, atol, max_steps)
+                                solver, rtol, atol, max_steps, dt0)
         if not bool(ok) or not bool(jnp.all(jnp.isfinite(ys.position))):
             raise SimulationError(
                 f"time integration failed between t = {t0:g} s and {t1:g} s "
                 f"({int(nsteps)} steps; cap simulation.max_steps = {max_steps}). "
-                "Raise simulation.max_steps, loosen rtol/atol, or check the model for an "
+                "Raise simulation.max_steps, loosen rtol/atol, lower simulation.time_step, "
+                "or check the model for an "
                 "instability (compression without bending stiffness, slack tension-only line)."
             )
         steps += int(nsteps)

@@ -1,0 +1,145 @@
+"""Velocity Verlet: the stability bound against the true highest frequency, bounded energy
+error (symplectic), second-order convergence with drag and a lift-model state, and
+gradients against finite differences."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from vivjax.dynamics import mechanical_energy
+from vivjax.results import dynamic_results
+from vivjax.simulate import initial_state, solve_dynamics
+from vivjax.statics import solve_statics
+from vivjax.structure import strain_energy
+from vivjax.verlet import highest_frequency_bound, stable_time_step
+
+from cases import forced_riser, pendulum_beam
+from support import model_from, straight
+
+WAKE = """
+[hydrodynamics.lift_model]
+model = "wake_oscillator"
+"""
+
+
+@eqx.filter_jit
+def _verlet(model, y0, dt, t1, ts):
+    """One compiled Verlet run for every step size (dt is traced)."""
+    sol = solve_dynamics(model, y0, 0.0, t1, ts, solver="verlet", dt0=dt, max_steps=100_000)
+    return sol.ys, sol.stats["num_steps"]
+
+
+def _statics(text):
+    _, model, _ = model_from(text)
+    return model, jnp.asarray(solve_statics(model, straight(text)).position)
+
+
+def _true_highest_frequency(model, r):
+    """sqrt of the largest eigenvalue of M^-1 K on the free DOFs (no fluid)."""
+    free = np.flatnonzero(~np.asarray(model.boundary.fixed).ravel())
+    stiffness = jax.hessian(lambda x: strain_energy(model, x.reshape(r.shape)))(r.ravel())
+    k = np.asarray(stiffness)[np.ix_(free, free)]
+    sec = model.section
+    seg = np.asarray(sec.mass_per_length * sec.length)
+    node_mass = 0.5 * (np.r_[seg, 0.0] + np.r_[0.0, seg])
+    m = np.repeat(node_mass, 3)[free]
+    eig = np.linalg.eigvalsh(k / np.sqrt(np.outer(m, m)))
+    return float(np.sqrt(eig.max()))
+
+
+def test_stability_bound_is_an_upper_bound_and_tight():
+    model, r = _statics(pendulum_beam(segments=8, ea=1.0e5))
+    # no seabed within reach (it is 5 km down): the bound counts its stiffness anyway
+    model = eqx.tree_at(lambda m: m.environment.seabed.stiffness, model, jnp.zeros(()))
+    true = _true_highest_frequency(model, r)
+    bound = float(highest_frequency_bound(model))
+    print(f"highest frequency {true:.4g} rad/s, bound {bound:.4g} rad/s")
+    assert bound >= true
+    assert bound <= 1.1 * true  # a loose bound would waste steps
+    # the discrete scheme: stable just below 2 / omega_max, unstable just above it
+    y0 = initial_state(model, r.at[1:-1, 1].add(1e-3))
+    ts = jnp.linspace(0.5, 20.0, 40)
+    below, _ = _verlet(model, y0, 0.98 * 2.0 / true, 20.0, ts)
+    above, _ = _verlet(model, y0, 1.05 * 2.0 / true, 20.0, ts)
+    assert float(jnp.max(jnp.abs(below.position - r))) < 1e-2
+    assert not float(jnp.max(jnp.abs(above.position - r))) < 1e-2
+
+
+def test_energy_error_bounded_without_drift():
+    text = pendulum_beam(segments=6)
+    model, r_static = _statics(text)
+    s = np.asarray(model.arc_length) / float(model.arc_length[-1])
+    disp = np.zeros_like(np.asarray(r_static))
+    disp[:, 1] = 0.1 * np.sin(np.pi * s)
+    disp[:, 2] = 0.05 * np.sin(2 * np.pi * s)
+    y0 = initial_state(model, r_static + jnp.asarray(disp))
+    period = 1 / 0.77
+    n_out = 400
+    ts = jnp.linspace(0.0, 100 * period, n_out + 1)[1:]
+    dt = float(stable_time_step(model))
+
+    def energy_error(step):
+        ys, _ = _verlet(model, y0, step, ts[-1], ts)
+        energy = jax.vmap(lambda r, v: mechanical_energy(model, r, v))(ys.position,
+                                                                       ys.velocity)
+        return np.abs(np.asarray(energy - e0)) / vibration
+
+    e0 = mechanical_energy(model, y0.position, y0.velocity)
+    vibration = float(e0 - mechanical_energy(model, r_static, jnp.zeros_like(r_static)))
+    err, err_half = energy_error(dt), energy_error(dt / 2)
+    first, last = err[: n_out // 10].max(), err[-n_out // 10:].max()
+    print(f"dt {dt:.3g} s; energy error, first 10 periods {first:.2e}, last {last:.2e}; "
+          f"largest {err.max():.2e}, at dt / 2 {err_half.max():.2e}")
+    assert 3.0 < err.max() / err_half.max() < 5.0  # the error of a second-order scheme
+    assert last < 2.0 * first  # bounded: a symplectic scheme does not drift
+
+
+@pytest.fixture(scope="module")
+def forced_wake():
+    text = forced_riser() + WAKE
+    model, r = _statics(text)
+    return model, initial_state(model, r)
+
+
+def test_second_order_with_drag_and_wake_state(forced_wake):
+    model, y0 = forced_wake
+    ts = jnp.asarray([1.0, 2.0, 3.0])
+    ref = solve_dynamics(model, y0, 0.0, 3.0, ts, rtol=1e-11, atol=1e-12,
+                         max_steps=200_000).ys
+    assert float(jnp.max(jnp.abs(ref.lift))) > 1e-2  # the wake state moves
+    h = float(stable_time_step(model))
+    errors = []
+    for dt in (h / 2, h / 4, h / 8):
+        dt = 3.0 / np.ceil(3.0 / dt)  # land on the output times
+        ys, _ = _verlet(model, y0, dt, 3.0, ts)
+        errors.append([float(jnp.max(jnp.abs(ys.position - ref.position))),
+                       float(jnp.max(jnp.abs(ys.lift - ref.lift)))])
+    errors = np.asarray(errors)
+    order = np.log2(errors[:-1] / errors[1:])
+    print("errors", errors, "observed orders", order)
+    assert np.all(order > 1.8) and np.all(order < 2.3)
+
+
+def test_gradient_matches_finite_differences(forced_wake):
+    model, y0 = forced_wake
+
+    def loss(p):
+        m = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
+                                   m.hydrodynamics.added_mass_normal.value), model, (p[0], p[1]))
+        ts = jnp.linspace(0.1, 3.0, 30)
+        ys = solve_dynamics(m, y0, 0.0, 3.0, ts, solver="verlet", max_steps=5_000).ys
+        res = jax.vmap(dynamic_results, in_axes=(None, 0, 0, 0, 0))(
+            m, ts, ys.position, ys.velocity, ys.lift)
+        return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
+
+    p = jnp.asarray([1.1, 0.9])
+    grad = eqx.filter_jit(jax.grad(loss))(p)
+    f = eqx.filter_jit(loss)
+    for i in range(2):
+        h = 1e-5 * float(p[i])
+        e = jnp.zeros(2).at[i].set(h)
+        fd = (f(p + e) - f(p - e)) / (2 * h)
+        assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6), i
+    assert float(jnp.min(jnp.abs(grad))) > 0
