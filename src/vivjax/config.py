@@ -148,15 +148,18 @@ SCHEMA: dict[str, Any] = {
         "duration": _pos("simulated time", "s", 300.0),
         "output_interval": _pos("time between saved states", "s", 0.5),
         "solver": Key("str", "dopri5", "", "time integrator: diffrax's adaptive Runge-Kutta "
-                      "solvers, or `verlet` (velocity Verlet at a constant step, one force "
-                      "evaluation per step; docs/theory.md)",
+                      "solvers; `verlet` (velocity Verlet, one force evaluation per step, "
+                      "constant step under the axial stability limit); `imex` (axial springs "
+                      "implicit, the rest Verlet: steps far above the axial limit on long "
+                      "risers); see docs/theory.md",
                       choices=("dopri5", "tsit5", "dopri8", "heun", "bosh3", "kvaerno5",
-                               "verlet")),
+                               "verlet", "imex")),
         "rtol": _pos("relative tolerance of the step controller", "", 1.0e-6),
         "atol": _pos("absolute tolerance of the step controller", "", 1.0e-8),
-        "time_step": _pos("constant time step; for `verlet` the default is 0.9 of its "
-                          "stability limit 2 / omega_max (estimated from the section), for the "
-                          "other solvers the default is the adaptive step", "s", None),
+        "time_step": _pos("constant time step; default for `verlet` 0.9 of its stability "
+                          "limit 2 / omega_max (estimated from the section), for `imex` 0.9 of "
+                          "the transverse limit (at most 0.05 s), for the other solvers the "
+                          "adaptive step", "s", None),
         "max_steps": Key("int", None, "", "cap on solver steps per chunk (default: scales with "
                          "the chunk duration and the axial wave time step)", minimum=1),
         "chunk_outputs": Key("int", 50, "", "saved states per compiled chunk (progress and "

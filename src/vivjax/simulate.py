@@ -24,11 +24,16 @@ from tqdm.auto import tqdm
 
 from ._precision import require_x64
 from .dynamics import State, rhs
+from .imex import IMEXNewmark
+from .imex import default_time_step as imex_time_step
 from .model import Model
 from .verlet import VelocityVerlet, stable_time_step
 
+CONSTANT_STEP_SOLVERS = ("verlet", "imex")
+
 SOLVERS = {
     "verlet": VelocityVerlet,
+    "imex": IMEXNewmark,
     "dopri5": diffrax.Dopri5,
     "tsit5": diffrax.Tsit5,
     "dopri8": diffrax.Dopri8,
@@ -91,10 +96,11 @@ def solve_dynamics(
     term = diffrax.ODETerm(lambda t, y, m: barrier(rhs(t, barrier(y), m)))
     if solver not in SOLVERS:
         raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
-    if solver == "verlet":
+    if solver in CONSTANT_STEP_SOLVERS:
         controller = diffrax.ConstantStepSize()
         if dt0 is None:
-            dt0 = stable_time_step(model)
+            dt0 = (stable_time_step(model) if solver == "verlet"
+                   else imex_time_step(model, y0.position, t0))
     elif (constant_step or rtol == 0) and dt0 is not None:
         controller = diffrax.ConstantStepSize()
     else:
@@ -155,9 +161,10 @@ def simulate(
     Output k (1-based) is at ``t_start + (start_index + k) * output_interval``, and the state
     ``y0`` is the one at output ``start_index``: a resumed run passes the index of its
     checkpoint, so its times and chunk boundaries are bit-for-bit those of an uninterrupted
-    run. ``time_step`` runs the solver at that constant step; ``verlet`` always runs at a
-    constant step, by default :func:`vivjax.verlet.stable_time_step`, rounded down so that
-    a whole number of steps fits in ``output_interval`` (outputs fall on step ends). Raises
+    run. ``time_step`` runs the solver at that constant step; ``verlet`` and ``imex`` always
+    run at a constant step, by default :func:`vivjax.verlet.stable_time_step` or
+    :func:`vivjax.imex.default_time_step`, rounded down so that a whole number of steps fits
+    in ``output_interval`` (outputs fall on step ends). Raises
     :class:`SimulationError` if a chunk fails."""
     require_x64()
     n_out = int(round(duration / output_interval))
@@ -168,9 +175,15 @@ def simulate(
     if max_steps is None:
         max_steps = default_max_steps(model, chunk * output_interval)
     dt0 = None
-    if solver == "verlet" or time_step is not None:
-        step = float(stable_time_step(model)) if time_step is None else float(time_step)
-        if solver == "verlet":
+    if solver in CONSTANT_STEP_SOLVERS or time_step is not None:
+        if time_step is not None:
+            step = float(time_step)
+        elif solver == "verlet":
+            step = float(stable_time_step(model))
+        else:
+            step = float(imex_time_step(model, y0.position,
+                                        t_start + start_index * output_interval))
+        if solver in CONSTANT_STEP_SOLVERS:
             step = output_interval / np.ceil(output_interval / step * (1 - 1e-12))
         dt0 = jnp.asarray(step)
     times, pos, vel, lift = [], [], [], []
