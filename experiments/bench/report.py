@@ -40,33 +40,78 @@ def markdown(res: dict) -> str:
         out.append(f"| same | mean; RMS / largest difference over the amplitude | "
                    f"{100 * x['mean_tension_rel_diff']:+.3f}%; {100 * x['rms_diff_over_amplitude']:.1f}% "
                    f"/ {100 * x['max_abs_diff_over_amplitude']:.1f}% | | |")
+    acc = res.get("accuracy")
+    if acc:
+        out += ["", f"Time-integration error at {acc['segments']} segments over {acc['duration']:g} s "
+                "(largest top-tension difference to the code's own converged run, over the "
+                "converged tension range; vivjax: Dopri5 rtol 1e-10, MoorDyn: RK4 at dtM / 8):", "",
+                "| run | steps or dtM | error |", "|---|---|---|",
+                f"| vivjax Verlet (default step) | {acc['vivjax_verlet']['steps']} steps | {acc['vivjax_verlet']['error']:.2e} |",
+                f"| vivjax IMEX (default step) | {acc['vivjax_imex']['steps']} steps | {acc['vivjax_imex']['error']:.2e} |" if "vivjax_imex" in acc else "",
+                f"| vivjax Dopri5 rtol 1e-6 | {acc['vivjax_dopri5']['steps']} steps | {acc['vivjax_dopri5']['error']:.2e} |",
+                f"| MoorDyn RK4 | dtM {1e3 * acc['moordyn']['dtm']:.2f} ms | {acc['moordyn']['error']:.2e} |",
+                f"| the two converged runs against each other | | {acc['cross_code']:.2e} |"]
     out += ["", "Single case, wall time per simulated second after compilation (ms), and the "
-            "ratio vivjax / MoorDyn; *patched* is vivjax with the src change proposed below, "
-            "applied by `timing.proposed_patch()` in the benchmark only:", "",
-            "| segments | MoorDyn | vivjax | ratio | vivjax patched | ratio | vivjax steps/s "
-            "| vivjax us/step | patched us/step | rhs us (as is / patched) | MoorDyn us/step |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for a, b in zip(res["single"], res["single_patched"], strict=True):
-        out.append(f"| {a['segments']} | {1e3 * a['moordyn_per_sim_s']:.2f} | {1e3 * a['vivjax_per_sim_s']:.1f} "
-                   f"| {a['ratio']:.1f} | {1e3 * b['vivjax_per_sim_s']:.1f} | {b['ratio']:.1f} "
-                   f"| {a['vivjax_steps'] / a['duration']:.0f} | {a['vivjax_us_per_step']:.0f} "
-                   f"| {b['vivjax_us_per_step']:.0f} | {a['vivjax_rhs_us']:.0f} / {b['vivjax_rhs_us']:.0f} "
-                   f"| {a['moordyn_us_per_step']:.1f} |")
-    out += ["", "Batches at 50 segments, 2 simulated seconds, per-case wall time (ms):", "",
-            "| batch | MoorDyn (one after another) | vivjax vmap | ratio | vivjax patched | ratio |",
+            "ratio vivjax / MoorDyn (vivjax: velocity Verlet at its default step; MoorDyn RK4):", "",
+            "| segments | MoorDyn | vivjax | ratio | vivjax steps/s | vivjax us/step | RHS us "
+            "| MoorDyn us/step |", "|---|---|---|---|---|---|---|---|"]
+    for a in res["single"]:
+        out.append(f"| {a['segments']} | {1e3 * a['moordyn_per_sim_s']:.2f} | {1e3 * a['vivjax_per_sim_s']:.2f} "
+                   f"| {a['ratio']:.2f} | {a['vivjax_steps'] / a['duration']:.0f} | {a['vivjax_us_per_step']:.1f} "
+                   f"| {a['vivjax_rhs_us']:.1f} | {a['moordyn_us_per_step']:.1f} |")
+    if res.get("single_imex"):
+        out += ["", "IMEX (axial springs implicit, default step) on the same cases:", "",
+                "| segments | vivjax IMEX | ratio to MoorDyn | steps/s | us/step |",
+                "|---|---|---|---|---|"]
+        for a in res["single_imex"]:
+            out.append(f"| {a['segments']} | {1e3 * a['vivjax_per_sim_s']:.2f} | {a['ratio']:.2f} "
+                       f"| {a['vivjax_steps'] / a['duration']:.0f} | {a['vivjax_us_per_step']:.1f} |")
+    if res.get("single_dopri5"):
+        out += ["", "For contrast, Dopri5 (rtol 1e-6, PID controller) on the same cases:", "",
+                "| segments | vivjax Dopri5 | ratio to MoorDyn | steps/s |", "|---|---|---|---|"]
+        for a in res["single_dopri5"]:
+            out.append(f"| {a['segments']} | {1e3 * a['vivjax_per_sim_s']:.2f} | {a['ratio']:.2f} "
+                       f"| {a['vivjax_steps'] / a['duration']:.0f} |")
+    out += ["", "Batches at 50 segments, 2 simulated seconds, per-case wall time (ms), vmap over CD:", "",
+            "| batch | MoorDyn (one after another) | vivjax Verlet vmap | ratio | vivjax IMEX vmap | ratio |",
             "|---|---|---|---|---|---|"]
-    for a, b in zip(res["batch"], res["batch_patched"], strict=True):
-        out.append(f"| {a['batch']} | {1e3 * a['moordyn_per_case']:.2f} | {1e3 * a['vivjax_per_case']:.1f} "
-                   f"| {a['ratio_per_case']:.1f} | {1e3 * b['vivjax_per_case']:.1f} "
-                   f"| {b['ratio_per_case']:.1f} |")
-    out += ["", "Gradient of the mean top tension over 5 s w.r.t. (CD, CM), 50 segments:", "",
-            "| | forward (s) | reverse gradient (s) | gradient / forward | central FD / forward "
-            "| reverse vs FD | gradient compile (s) |", "|---|---|---|---|---|---|---|"]
-    for key, label in (("gradient", "as is"), ("gradient_patched", "patched")):
-        g = res[key]
-        out.append(f"| {label} | {g['forward_wall']:.2f} | {g['gradient_wall']:.2f} | {g['ratio']:.2f} "
-                   f"| {g['fd_ratio']:.2f} | {', '.join(f'{100 * e:.1f}%' for e in g['grad_rel_err'])} "
-                   f"| {g['gradient_compile_estimate']:.1f} |")
+    imex_rows = res.get("batch_imex") or [None] * len(res["batch"])
+    for a, b in zip(res["batch"], imex_rows, strict=True):
+        tail = (f"| {1e3 * b['vivjax_per_case']:.2f} | {b['ratio_per_case']:.2f} |" if b else "| | |")
+        out.append(f"| {a['batch']} | {1e3 * a['moordyn_per_case']:.2f} | {1e3 * a['vivjax_per_case']:.2f} "
+                   f"| {a['ratio_per_case']:.2f} " + tail)
+    g = res["gradient"]
+    mem = g.get("memory_gradient") or {}
+    out += ["", f"Gradient of the mean top tension over {g['duration']:g} s w.r.t. all {g['parameters']} "
+            f"entries of the CD, CL and CM tables, {g['segments']} segments, Verlet "
+            f"({g['steps']} steps):", "",
+            "| forward (s) | reverse gradient (s) | gradient / forward | central FD / forward "
+            "| reverse vs FD (max diff / max) | gradient compile (s) | gradient buffers (MB) |",
+            "|---|---|---|---|---|---|---|",
+            f"| {g['forward_wall']:.3f} | {g['gradient_wall']:.3f} | {g['ratio']:.2f} | {g.get('fd_ratio', float('nan')):.0f} "
+            f"| {100 * g.get('grad_max_abs_diff_over_max', float('nan')):.1f}% | {g['gradient_compile_estimate']:.1f} "
+            f"| {mem.get('peak_estimate', 0) / 1e6:.1f} |"]
+    gi = res.get("gradient_imex")
+    if gi:
+        out += ["", f"The same gradient with IMEX ({gi['steps']} steps): forward {gi['forward_wall']:.3f} s, "
+                f"gradient {gi['gradient_wall']:.3f} s ({gi['ratio']:.2f} x forward), reverse vs FD "
+                f"{100 * gi.get('grad_max_abs_diff_over_max', float('nan')):.1f}% of the largest entry."]
+    gm = res.get("gradient_memory")
+    if gm:
+        mf, mg = gm.get("memory_forward") or {}, gm.get("memory_gradient") or {}
+        out += ["", f"The memory case, {gm['duration']:g} s at {gm['segments']} segments ({gm['steps']} "
+                f"steps): forward {gm['forward_wall']:.1f} s, gradient {gm['gradient_wall']:.1f} s "
+                f"({gm['ratio']:.2f} x); XLA buffers (temporaries + arguments + outputs) "
+                f"{mf.get('peak_estimate', 0) / 2**20:.0f} MiB forward, "
+                f"{mg.get('peak_estimate', 0) / 2**20:.0f} MiB gradient."]
+    ds = res.get("duration_scaling")
+    if ds:
+        out += ["", "Cost per simulated second against the duration, 50 segments, Verlet: " +
+                ", ".join(f"{d['duration']:g} s: {1e3 * d['per_sim_s']:.2f} ms" for d in ds) + "."]
+    for im in res.get("implicit", []):
+        out += ["", f"Implicit ({im['solver']}, rtol {im['rtol']:g}, dense Newton Jacobian), "
+                f"{im['segments']} segments, {im['duration']:g} s: {1e3 * im['per_sim_s']:.0f} ms per "
+                f"simulated second, {im['steps']} steps, first call {im['first_call']:.0f} s."]
     a = res["single"][0]
     pc = res["persistent_cache"]
     out += ["", f"Compile: forward solve at 50 segments {a['vivjax_compile_estimate']:.1f} s "

@@ -88,85 +88,114 @@ def persistent_cache() -> dict:
                 run_time=out[1]["second"])
 
 
+def gradient_memory(n_segments=100, duration=600.0):
+    """The issue's memory case: the table gradient of a 600 s run at 100 segments."""
+    g = timing.gradient(n_segments, duration, repeats=1, fd=False)
+    return g
+
+
+def single_cases(sizes):
+    """Verlet and IMEX at every size, Dopri5 for contrast up to 100 segments (MoorDyn
+    timed once per size)."""
+    print("single case ...", flush=True)
+    single, dopri, imex = [], [], []
+    for n, d in sizes.items():
+        one = timing.single_case(n, d, repeats=5)
+        single.append(one)
+        imex.append(timing.single_case(n, d, solver="imex", repeats=5, moordyn=one["moordyn"]))
+        print(f"  N={n}: ratio {one['ratio']:.2f}, imex {imex[-1]['ratio']:.2f}", flush=True)
+        if n <= 100:
+            dopri.append(timing.single_case(n, min(d, 10.0), solver="dopri5",
+                                            moordyn=one["moordyn"]))
+    for case in single + dopri + imex:
+        case.pop("moordyn", None)
+    return single, dopri, imex
+
+
+def batches_for(sizes, solvers=("verlet", "imex")):
+    out = {}
+    for solver in solvers:
+        rows, md_case = [], None
+        for b in sizes:
+            one = timing.batched(50, b, 2.0, solver=solver, md_per_case=md_case)
+            md_case = one["moordyn_per_case"]
+            rows.append(one)
+        out[solver] = rows
+    return out
+
+
+SECTIONS = ("parity", "accuracy", "single", "batch", "gradient", "memory", "scaling",
+            "implicit", "profile", "cache")
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--out", default=str(HERE / "results.json"))
+    ap.add_argument("--only", default="",
+                    help=f"comma-separated sections to re-measure ({', '.join(SECTIONS)}), "
+                    "updating --out in place")
     args = ap.parse_args(argv)
-    sizes = {50: 10.0, 100: 5.0} if args.quick else {50: 10.0, 100: 5.0, 200: 2.0}
-    batches = [8] if args.quick else [8, 64]
-
-    res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
-    print("parity ...", flush=True)
-    res["statics"] = [parity.statics_parity(n) for n in (50, 100)]
-    dyn = parity.dynamic_parity(50, 60.0)
-    dyn.pop("series")
-    res["dynamics"] = dyn
-    print("single case ...", flush=True)
-    res["single"] = [timing.single_case(n, d) for n, d in sizes.items()]
-    with timing.proposed_patch():
-        res["single_patched"] = [timing.single_case(n, d) for n, d in sizes.items()]
-    print("batches ...", flush=True)
-    res["batch"] = [timing.batched(50, b, 2.0) for b in batches]
-    with timing.proposed_patch():
-        res["batch_patched"] = [timing.batched(50, b, 2.0) for b in batches]
-    print("gradient ...", flush=True)
-    res["gradient"] = timing.gradient(50, 5.0)
-    with timing.proposed_patch():
-        res["gradient_patched"] = timing.gradient(50, 5.0)
-    print("profile, persistent cache ...", flush=True)
-    res["rhs_profile_50"] = profile_rhs.profile(50)
-    try:
-        res["persistent_cache"] = persistent_cache()
-    except subprocess.CalledProcessError as err:
-        res["persistent_cache"] = dict(error=err.stderr[-2000:])
-    res["load_end"] = list(os.getloadavg())
+    only = [x for x in args.only.split(",") if x]
+    for x in only:
+        if x not in SECTIONS:
+            ap.error(f"--only: unknown section {x!r}; allowed: {', '.join(SECTIONS)}")
+    # windows of about 0.1 s of wall time or more per run: shorter ones are noise on a
+    # shared machine (both codes take 10-20 ms for 10 simulated s at 50 segments)
+    sizes = ({50: 30.0, 100: 10.0} if args.quick
+             else {50: 60.0, 100: 30.0, 200: 8.0, 400: 3.0})
+    batch_sizes = [8] if args.quick else [8, 64, 256]
+    run = set(only) if only else set(SECTIONS) - ({"memory", "scaling", "implicit"}
+                                                  if args.quick else set())
+    if only:
+        res = json.loads(Path(args.out).read_text())
+        res.setdefault("remeasured", []).append(dict(sections=only, **machine(),
+                                                     load=list(os.getloadavg())))
+    else:
+        res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
+    if "parity" in run:
+        print("parity ...", flush=True)
+        res["statics"] = [parity.statics_parity(n) for n in (50, 100)]
+        dyn = parity.dynamic_parity(50, 60.0)
+        dyn.pop("series")
+        res["dynamics"] = dyn
+    if "accuracy" in run:
+        print("accuracy ...", flush=True)
+        res["accuracy"] = timing.accuracy(50, 10.0)
+    if "single" in run:
+        res["single"], res["single_dopri5"], res["single_imex"] = single_cases(sizes)
+    if "batch" in run:
+        print("batches ...", flush=True)
+        b = batches_for(batch_sizes)
+        res["batch"], res["batch_imex"] = b["verlet"], b["imex"]
+    if "gradient" in run:
+        print("gradient ...", flush=True)
+        res["gradient"] = timing.gradient(50, 5.0)
+        res["gradient_imex"] = timing.gradient(50, 5.0, solver="imex")
+    if "memory" in run:
+        print("gradient memory, 600 s at 100 segments ...", flush=True)
+        res["gradient_memory"] = gradient_memory()
+    if "scaling" in run:
+        print("duration scaling ...", flush=True)
+        res["duration_scaling"] = timing.duration_scaling(50)
+    if "implicit" in run:
+        res["implicit"] = [timing.implicit_case(50, 1.0)]
+    if "profile" in run:
+        print("profile ...", flush=True)
+        res["rhs_profile_50"] = profile_rhs.profile(50)
+    if "cache" in run:
+        print("persistent cache ...", flush=True)
+        try:
+            res["persistent_cache"] = persistent_cache()
+        except subprocess.CalledProcessError as err:
+            res["persistent_cache"] = dict(error=err.stderr[-2000:])
+    if not only:
+        res["load_end"] = list(os.getloadavg())
     Path(args.out).write_text(json.dumps(res, indent=1))
-    print_table(res)
+    import report
+
+    print(report.markdown(res))
     return res
-
-
-def print_table(res: dict):
-    m = res["machine"]
-    print(f"\n{m['date']}  {m['cpu']} ({m['cores']} cores)  jax {m['versions']['jax']}  "
-          f"diffrax {m['versions']['diffrax']}  moordyn {m['versions']['moordyn']}")
-    print(f"load average: start {res['load_start'][0]:.1f}, end {res['load_end'][0]:.1f}\n")
-    print("Accuracy (vivjax vs MoorDyn RK4)")
-    for s in res["statics"]:
-        print(f"  statics N={s['segments']}: top tension {100 * s['rel_diff_tension_vs_moordyn']:+.3f}%, "
-              f"horizontal {100 * s['rel_diff_horizontal_vs_moordyn']:+.3f}%, "
-              f"max node distance {s['max_node_distance_vs_moordyn']:.2f} m; vs MoorPy "
-              f"{100 * s.get('rel_diff_tension_vs_moorpy', float('nan')):+.3f}%")
-    d = res["dynamics"]
-    for k in ("moordyn", "moordyn_fine"):
-        x = d[k]
-        print(f"  surge N=50 vs MoorDyn dtM={x['dtm'] * 1e3:.2f} ms: amplitude "
-              f"{100 * x['amplitude_rel_diff']:+.2f}%, mean {100 * x['mean_tension_rel_diff']:+.3f}%, "
-              f"rms diff {100 * x['rms_diff_over_amplitude']:.2f}% of amplitude")
-    print("\nSingle case, wall ms per simulated second (ratio = vivjax / MoorDyn)")
-    print(f"  {'N':>4} {'MoorDyn':>8} {'vivjax':>8} {'ratio':>6} {'patched':>8} {'ratio':>6}"
-          f" {'steps/s':>8} {'us/step':>8} {'rhs us':>7} {'MD us/step':>10}")
-    for a, b in zip(res["single"], res["single_patched"], strict=True):
-        print(f"  {a['segments']:>4} {1e3 * a['moordyn_per_sim_s']:8.2f} {1e3 * a['vivjax_per_sim_s']:8.1f} "
-              f"{a['ratio']:6.1f} {1e3 * b['vivjax_per_sim_s']:8.1f} {b['ratio']:6.1f} "
-              f"{a['vivjax_steps'] / a['duration']:8.0f} {a['vivjax_us_per_step']:8.0f} "
-              f"{a['vivjax_rhs_us']:7.1f} {a['moordyn_us_per_step']:10.1f}")
-    print("\nBatch (vmap over CD), per-case wall s for 2 simulated s, N=50")
-    for a, b in zip(res["batch"], res["batch_patched"], strict=True):
-        print(f"  batch {a['batch']:>3}: MoorDyn {a['moordyn_per_case'] * 1e3:.2f} ms, vivjax "
-              f"{a['vivjax_per_case'] * 1e3:.1f} ms (ratio {a['ratio_per_case']:.1f}), patched "
-              f"{b['vivjax_per_case'] * 1e3:.1f} ms (ratio {b['ratio_per_case']:.1f})")
-    for key in ("gradient", "gradient_patched"):
-        g = res[key]
-        print(f"\n{key}: d(mean top tension)/d(CD, CM) over {g['duration']} s: reverse "
-              f"{g['ratio']:.2f} x forward, central FD {g['fd_ratio']:.2f} x; rel. diff to FD "
-              f"{[round(e, 4) for e in g['grad_rel_err']]}; compile {g['gradient_compile_estimate']:.1f} s")
-    a = res["single"][0]
-    print(f"\nCompile (first call minus run), N=50 forward: {a['vivjax_compile_estimate']:.1f} s")
-    pc = res["persistent_cache"]
-    if "error" not in pc:
-        print(f"Persistent cache, fresh process: first call {pc['cold_first_call']:.1f} s cold, "
-              f"{pc['warm_first_call']:.1f} s warm")
 
 
 if __name__ == "__main__":

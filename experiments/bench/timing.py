@@ -1,7 +1,9 @@
 """Wall-time benchmarks of vivjax against MoorDyn on the benchmark riser (see common.py).
 
 Every number is the best of ``repeats`` runs after compilation, timed to the result
-(``jax.block_until_ready``). vivjax integrates with diffrax (Dopri5, PID controller);
+(``jax.block_until_ready``). vivjax integrates with diffrax: velocity Verlet at its default
+constant step (``solver="verlet"``, 0.9 of the stability limit, rounded to fit the output
+interval) unless ``solver`` says otherwise (Dopri5 with the PID controller for contrast);
 MoorDyn with its own RK4 at dtM = l0 sqrt(m / EA) (12.9 ms at 50 segments, about 0.7 of its
 RK4 stability limit; RK2 is unstable at any step on this undamped line), one ``Step`` call
 from Python per dtM carrying the prescribed fairlead motion (``moordyn_coupled``), and once
@@ -11,7 +13,6 @@ Both start from their own static equilibrium at t = 0 and run the same ramped su
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
 
@@ -19,51 +20,18 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from common import vivjax_model
+import yaml
+from common import SEED, bench_data, vivjax_model
 from moordyn_case import MoorDynCase
 
+from vivjax.build import build_model, initial_positions
+from vivjax.config import parse_config
 from vivjax.dynamics import rhs
 from vivjax.results import dynamic_results
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
-
-
-@contextlib.contextmanager
-def proposed_patch():
-    """Try the src change proposed in docs/benchmarks.md without editing src (bench only).
-
-    1. ``prescribed_motion``: the end kinematics behind ``lax.optimization_barrier`` and
-       placed with ``.at[].set``, so XLA does not fuse (and recompute) the scalar sin/cos
-       of the end motion into every per-node kernel.
-    2. The ODE term wraps ``rhs`` in ``optimization_barrier`` on its input and output, so
-       each Runge-Kutta stage runs the right-hand side as one block instead of fusing the
-       stage combination y + dt sum(a k) into (and duplicating it across) its kernels.
-    """
-    import vivjax.dynamics as dyn
-    import vivjax.simulate as sim
-
-    ob = jax.lax.optimization_barrier
-    orig_motion, orig_rhs = dyn.prescribed_motion, sim.rhs
-
-    def motion(model, t):
-        bnd = model.boundary
-        (db, vb, ab), (dt_, vt, at) = ob((bnd.bottom_motion.kinematics(t),
-                                          bnd.top_motion.kinematics(t)))
-        n = model.n_nodes
-
-        def place(bottom, top):
-            return jnp.zeros((n, 3), bottom.dtype).at[0].set(bottom).at[n - 1].set(top)
-
-        return bnd.anchor + place(db, dt_), place(vb, vt), place(ab, at)
-
-    def rhs_blocked(t, y, model):
-        return ob(orig_rhs(t, ob(y), model))
-
-    dyn.prescribed_motion, sim.rhs = motion, rhs_blocked
-    try:
-        yield
-    finally:
-        dyn.prescribed_motion, sim.rhs = orig_motion, orig_rhs
+from vivjax.tables import CoefficientTable, builtin_table, builtin_table_names
+from vivjax.verlet import stable_time_step
 
 
 def _best(fn, repeats):
@@ -86,15 +54,32 @@ def static_start(n_segments, **kw):
     return model, initial_state(model, jnp.asarray(st.position))
 
 
-def make_forward(duration, output_interval=0.1, rtol=1e-6, atol=1e-8, max_steps=100_000):
-    """A jitted forward run returning saved states, steps and rejected steps."""
+EVALS_PER_STEP = {"verlet": 1, "imex": 1, "dopri5": 6, "tsit5": 6, "bosh3": 3, "heun": 2}
+
+
+def verlet_step(model, output_interval):
+    """Verlet's default step, rounded down to fit the output interval (as simulate does)."""
+    dt = float(stable_time_step(model))
+    return output_interval / np.ceil(output_interval / dt * (1 - 1e-12))
+
+
+def make_forward(duration, solver="verlet", output_interval=0.1, rtol=1e-6, atol=1e-8,
+                 max_steps=200_000, dt0=None):
+    """A jitted forward run returning saved states, steps and rejected steps. For Verlet the
+    step ``dt0`` (default :func:`verlet_step`) is an argument of the compiled function."""
     ts = jnp.asarray(np.arange(1, int(round(duration / output_interval)) + 1) * output_interval)
 
     @eqx.filter_jit
-    def forward(model, y0):
-        sol = solve_dynamics(model, y0, 0.0, ts[-1], ts, rtol=rtol, atol=atol,
-                             max_steps=max_steps, throw=False)
+    def run(model, y0, dt):
+        sol = solve_dynamics(model, y0, 0.0, ts[-1], ts, solver=solver, rtol=rtol, atol=atol,
+                             max_steps=max_steps, dt0=dt, throw=False)
         return sol.ys, sol.stats["num_steps"], sol.stats["num_rejected_steps"]
+
+    def forward(model, y0):
+        dt = None
+        if solver == "verlet":
+            dt = jnp.asarray(verlet_step(model, output_interval) if dt0 is None else dt0)
+        return run(model, y0, dt)
 
     return forward, ts
 
@@ -112,7 +97,8 @@ def moordyn_forward(n_segments, duration, repeats=3, cd=None):
         _, _, _, wall = md.run(duration, 0.1, coupling_dt=0.1)
         best_i = min(best_i, wall)
         md.close()
-    return dict(dtm=dtm, steps=int(round(duration / dtm)), coupled=best_c, internal=best_i)
+    return dict(dtm=dtm, steps=int(round(duration / dtm)), coupled=best_c, internal=best_i,
+                duration=duration)
 
 
 def rhs_cost(model, y0, evals=1000, repeats=3):
@@ -131,21 +117,23 @@ def rhs_cost(model, y0, evals=1000, repeats=3):
     return best / evals
 
 
-def single_case(n_segments, duration, rtol=1e-6, atol=1e-8, repeats=3):
-    """vivjax / MoorDyn wall time per simulated second for one case."""
+def single_case(n_segments, duration, solver="verlet", rtol=1e-6, atol=1e-8, repeats=3,
+                moordyn=None):
+    """vivjax / MoorDyn wall time per simulated second for one case (``moordyn``: a result
+    of :func:`moordyn_forward` to reuse)."""
     model, y0 = static_start(n_segments)
-    forward, _ = make_forward(duration, rtol=rtol, atol=atol)
+    forward, _ = make_forward(duration, solver=solver, rtol=rtol, atol=atol)
     load0 = _load()
     t = time.perf_counter()
     _, steps, rejected = jax.block_until_ready(forward(model, y0))
     first = time.perf_counter() - t
     wall, _ = _best(lambda: forward(model, y0), repeats)
-    md = moordyn_forward(n_segments, duration, repeats)
+    md = moordyn_forward(n_segments, duration, repeats) if moordyn is None else moordyn
     per_eval = rhs_cost(model, y0)
     steps = int(steps)
-    evals = 6 * steps + 1  # Dopri5 is FSAL: 6 new evaluations per step (accepted or not)
+    evals = EVALS_PER_STEP.get(solver, 0) * steps
     return dict(
-        segments=n_segments, duration=duration, rtol=rtol, atol=atol,
+        segments=n_segments, duration=duration, solver=solver, rtol=rtol, atol=atol,
         vivjax_wall=wall, vivjax_per_sim_s=wall / duration,
         vivjax_steps=steps, vivjax_rejected=int(rejected),
         vivjax_mean_dt=duration / steps,
@@ -154,25 +142,71 @@ def single_case(n_segments, duration, rtol=1e-6, atol=1e-8, repeats=3):
         vivjax_rhs_share=per_eval * evals / wall,
         vivjax_first_call=first, vivjax_compile_estimate=first - wall,
         moordyn_dtm=md["dtm"], moordyn_steps=md["steps"],
-        moordyn_per_sim_s=md["coupled"] / duration,
-        moordyn_internal_per_sim_s=md["internal"] / duration,
+        moordyn_per_sim_s=md["coupled"] / md["duration"],
+        moordyn_internal_per_sim_s=md["internal"] / md["duration"],
         moordyn_us_per_step=md["coupled"] / md["steps"] * 1e6,
-        ratio=(wall / duration) / (md["coupled"] / duration),
-        ratio_vs_internal=wall / md["internal"],
+        ratio=(wall / duration) / (md["coupled"] / md["duration"]),
+        ratio_vs_internal=(wall / duration) / (md["internal"] / md["duration"]),
         load=[load0, _load()],
+        moordyn=md,
     )
 
 
-def batched(n_segments, batch, duration, rtol=1e-6, atol=1e-8, repeats=2, md_cases=8):
+def _top_tension(model, ts, ys):
+    res = jax.vmap(lambda t, r, v, w: dynamic_results(model, t, r, v, w)["reaction_top"])(
+        ts, ys.position, ys.velocity, ys.lift)
+    return np.linalg.norm(np.asarray(res), axis=-1)
+
+
+def accuracy(n_segments, duration, output_interval=0.1):
+    """Time-integration error of each code against its own converged run: the largest
+    difference of the top tension over the run divided by the tension range of the
+    converged run. vivjax's reference is Dopri5 at rtol 1e-10, MoorDyn's is its RK4 at
+    dtM / 8; the cross-code difference is given against the vivjax reference."""
+    model, y0 = static_start(n_segments)
+    out = dict(segments=n_segments, duration=duration)
+
+    def vj(solver, **kw):
+        fwd, ts = make_forward(duration, solver=solver, output_interval=output_interval,
+                               max_steps=2_000_000, **kw)
+        ys, steps, _ = jax.block_until_ready(fwd(model, y0))
+        return _top_tension(model, ts, ys), int(steps)
+
+    ref, ref_steps = vj("dopri5", rtol=1e-10, atol=1e-10)
+    span = float(ref.max() - ref.min())
+    out["reference"] = dict(solver="dopri5", rtol=1e-10, steps=ref_steps, range=span)
+    for label, solver, kw in [("vivjax_verlet", "verlet", {}), ("vivjax_imex", "imex", {}),
+                              ("vivjax_dopri5", "dopri5", dict(rtol=1e-6, atol=1e-8))]:
+        series, steps = vj(solver, **kw)
+        out[label] = dict(steps=steps, error=float(np.max(np.abs(series - ref)) / span))
+    md_series = {}
+    for label, sub in [("moordyn", 1), ("moordyn_reference", 8)]:
+        dtm = MoorDynCase(n_segments).dtm
+        k = int(np.ceil(output_interval / dtm)) * sub  # whole MoorDyn steps per output
+        md = MoorDynCase(n_segments, dtm=output_interval / k, tscheme="RK4")
+        _, react, _, _ = md.run(duration, output_interval)
+        md.close()
+        md_series[label] = (output_interval / k, np.linalg.norm(react, axis=-1))
+    dtm, md = md_series["moordyn"]
+    _, md_ref = md_series["moordyn_reference"]
+    md_span = float(md_ref.max() - md_ref.min())
+    out["moordyn"] = dict(dtm=dtm, error=float(np.max(np.abs(md - md_ref)) / md_span))
+    out["moordyn_reference"] = dict(dtm=md_series["moordyn_reference"][0])
+    out["cross_code"] = float(np.max(np.abs(md_ref - ref[: len(md_ref)])) / span)
+    return out
+
+
+def batched(n_segments, batch, duration, solver="verlet", rtol=1e-6, atol=1e-8, repeats=2,
+            md_cases=8, md_per_case=None):
     """vmapped batch over CD in [0.8, 1.2] against MoorDyn running cases one by one.
 
     MoorDyn's per-case time is measured on ``md_cases`` cases (its cost per case does not
-    depend on the batch size)."""
+    depend on the batch size); ``md_per_case`` reuses a measured value."""
     model, y0 = static_start(n_segments)
-    forward, _ = make_forward(duration, rtol=rtol, atol=atol)
+    dt0 = verlet_step(model, 0.1) if solver == "verlet" else None  # outside the trace
+    forward, _ = make_forward(duration, solver=solver, rtol=rtol, atol=atol, dt0=dt0)
     cds = jnp.linspace(0.8, 1.2, batch)
 
-    @eqx.filter_jit
     def run_batch(model, y0, cds):
         def one(cd):
             m = eqx.tree_at(lambda m: m.hydrodynamics.drag_normal.value, model, cd)
@@ -181,54 +215,89 @@ def batched(n_segments, batch, duration, rtol=1e-6, atol=1e-8, repeats=2, md_cas
 
         return jax.vmap(one)(cds)
 
+    run_batch = eqx.filter_jit(run_batch)
     load0 = _load()
     t = time.perf_counter()
     jax.block_until_ready(run_batch(model, y0, cds))
     first = time.perf_counter() - t
     wall, (_, steps) = _best(lambda: run_batch(model, y0, cds), repeats)
-    # MoorDyn per case: the median over cases of the best of two runs each, so that a
-    # load spike from other jobs on the machine does not pass for a cost
-    per_case = []
-    for cd in np.linspace(0.8, 1.2, md_cases):
-        best = np.inf
-        for _ in range(2):
-            md = MoorDynCase(n_segments, cd=float(cd), tscheme="RK4")
-            best = min(best, md.time_steps(duration))
-            md.close()
-        per_case.append(best)
-    md_case = float(np.median(per_case))
+    if md_per_case is None:
+        # the median over cases of the best of two runs each, so that a load spike from
+        # other jobs on the machine does not pass for a cost
+        per_case = []
+        for cd in np.linspace(0.8, 1.2, md_cases):
+            best = np.inf
+            for _ in range(2):
+                md = MoorDynCase(n_segments, cd=float(cd), tscheme="RK4")
+                best = min(best, md.time_steps(duration))
+                md.close()
+            per_case.append(best)
+        md_per_case = float(np.median(per_case))
     return dict(
-        segments=n_segments, batch=batch, duration=duration,
+        segments=n_segments, batch=batch, duration=duration, solver=solver,
         vivjax_wall=wall, vivjax_per_case=wall / batch,
         vivjax_max_steps_in_batch=int(np.max(steps)),
         vivjax_first_call=first,
-        moordyn_per_case=md_case,
-        ratio_per_case=(wall / batch) / md_case,
+        moordyn_per_case=md_per_case,
+        ratio_per_case=(wall / batch) / md_per_case,
         load=[load0, _load()],
     )
 
 
-def gradient(n_segments, duration, rtol=1e-6, atol=1e-8, repeats=2, fd_step=1e-4):
-    """Reverse-mode gradient of the mean top tension w.r.t. (CD, CM), against the forward
-    time and against central finite differences (4 forward runs)."""
-    model, y0 = static_start(n_segments)
-    forward, ts = make_forward(duration, rtol=rtol, atol=atol)
-    # a step cap a little above what the run needs keeps RecursiveCheckpointAdjoint's
-    # checkpoint buffer small
+def table_model(n_segments, current_speed=1.0):
+    """The benchmark riser in a uniform current with coefficient tables: CD the built-in
+    DNV smooth-cylinder curve, CL the built-in lift table with the Strouhal lift model,
+    CM a flat table on the same Re grid (all entries are parameters of the gradient)."""
+    data = bench_data(n_segments=n_segments, current_speed=current_speed)
+    data["hydrodynamics"]["lift_model"] = {"model": "strouhal"}
+    cfg = parse_config(yaml.safe_dump(data), "yaml", base_dir=SEED.parent)
+    model, _ = build_model(cfg)
+    cd = builtin_table("drag_normal", "dnv_smooth")
+    cl = builtin_table("lift", builtin_table_names("lift")[0])
+    cm = CoefficientTable(("reynolds",), cd.grids, jnp.ones_like(cd.values), "benchmark",
+                          "cm_flat")
+    model = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal, m.hydrodynamics.lift,
+                                   m.hydrodynamics.added_mass_normal), model, (cd, cl, cm))
+    st = solve_statics(model, initial_positions(cfg))
+    return model, initial_state(model, jnp.asarray(st.position))
+
+
+def _memory(compiled):
+    m = compiled.memory_analysis()
+    if m is None:
+        return None
+    return dict(temp=m.temp_size_in_bytes, arguments=m.argument_size_in_bytes,
+                outputs=m.output_size_in_bytes,
+                peak_estimate=m.temp_size_in_bytes + m.argument_size_in_bytes
+                + m.output_size_in_bytes)
+
+
+def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=True):
+    """Reverse-mode gradient of the mean top tension w.r.t. every entry of the CD, CL and CM
+    tables, against the forward time and against central finite differences (two forward
+    runs per entry). Memory: XLA's buffer assignment of the compiled functions
+    (``memory_analysis``: temporaries + arguments + outputs)."""
+    model, y0 = table_model(n_segments)
+    forward, ts = make_forward(duration, solver=solver, max_steps=2_000_000)
     _, steps, _ = forward(model, y0)
-    cap = int(1.3 * int(steps)) + 100
-    fwd_capped, _ = make_forward(duration, rtol=rtol, atol=atol, max_steps=cap)
+    # a step cap just above what the run needs keeps the checkpoint buffer small
+    cap = int(1.05 * int(steps)) + 10
+    # Verlet's default step, not rounded to the outputs: with step ends on the save times,
+    # the reverse gradient under RecursiveCheckpointAdjoint's default checkpoints is wrong
+    # (diffrax 0.7.2, also with its own Heun; docs/benchmarks.md)
+    dt = float(stable_time_step(model))
 
-    def loss(params, model, y0):
-        cd, cm = params
-        m = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
-                                   m.hydrodynamics.added_mass_normal.value), model, (cd, cm))
-        ys, _, _ = fwd_capped(m, y0)
-        res = jax.vmap(lambda t, r, v, w: dynamic_results(m, t, r, v, w)["reaction_top"])(
-            ts, ys.position, ys.velocity, ys.lift)
-        return jnp.mean(jnp.sqrt(jnp.sum(res**2, axis=-1)))
+    def get(m):
+        hyd = m.hydrodynamics
+        return hyd.drag_normal.values, hyd.lift.values, hyd.added_mass_normal.values
 
-    p0 = jnp.array([1.0, 1.0])
+    def loss(p, model, y0):
+        m = eqx.tree_at(get, model, p)
+        sol = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
+                             dt0=jnp.asarray(dt) if solver == "verlet" else None, throw=False)
+        return jnp.mean(_top_tension_jnp(m, ts, sol.ys))
+
+    p0 = get(model)
     f_loss = eqx.filter_jit(loss)
     g_loss = eqx.filter_jit(jax.value_and_grad(loss))
     t = time.perf_counter()
@@ -239,23 +308,68 @@ def gradient(n_segments, duration, rtol=1e-6, atol=1e-8, repeats=2, fd_step=1e-4
     first_grad = time.perf_counter() - t
     fwd_wall, _ = _best(lambda: f_loss(p0, model, y0), repeats)
     grad_wall, (val, grad) = _best(lambda: g_loss(p0, model, y0), repeats)
-    fd = []
+    mem_f = _memory(jax.jit(loss).lower(p0, model, y0).compile())
+    mem_g = _memory(jax.jit(jax.value_and_grad(loss)).lower(p0, model, y0).compile())
+    flat_g = np.concatenate([np.ravel(np.asarray(g)) for g in grad])
+    n_par = flat_g.size
+    out = dict(segments=n_segments, duration=duration, solver=solver, steps=int(steps),
+               max_steps=cap, parameters=n_par, loss=float(val),
+               forward_wall=fwd_wall, gradient_wall=grad_wall, ratio=grad_wall / fwd_wall,
+               forward_first_call=first_fwd, gradient_first_call=first_grad,
+               gradient_compile_estimate=first_grad - grad_wall,
+               memory_forward=mem_f, memory_gradient=mem_g, load=_load())
+    if fd:
+        flat0 = [np.asarray(a) for a in p0]
+        fd_vals = []
+        t = time.perf_counter()
+        for which, arr in enumerate(flat0):
+            for idx in np.ndindex(arr.shape):
+                h = fd_step * max(abs(float(arr[idx])), 1e-3)
+                up = [a.copy() for a in flat0]
+                dn = [a.copy() for a in flat0]
+                up[which][idx] += h
+                dn[which][idx] -= h
+                fu = f_loss(tuple(jnp.asarray(a) for a in up), model, y0)
+                fdn = f_loss(tuple(jnp.asarray(a) for a in dn), model, y0)
+                fd_vals.append(float((fu - fdn) / (2 * h)))
+        fd_wall = time.perf_counter() - t
+        fd_vals = np.asarray(fd_vals)
+        scale = np.max(np.abs(fd_vals))
+        out.update(fd_wall=fd_wall, fd_ratio=fd_wall / fwd_wall,
+                   grad_max_abs_diff_over_max=float(np.max(np.abs(flat_g - fd_vals)) / scale),
+                   grad_nonzero=int(np.sum(np.abs(fd_vals) > 1e-9 * scale)))
+    return out
+
+
+def _top_tension_jnp(model, ts, ys):
+    res = jax.vmap(lambda t, r, v, w: dynamic_results(model, t, r, v, w)["reaction_top"])(
+        ts, ys.position, ys.velocity, ys.lift)
+    return jnp.sqrt(jnp.sum(res**2, axis=-1))
+
+
+def duration_scaling(n_segments=50, durations=(2.0, 5.0, 10.0, 20.0, 40.0), solver="verlet"):
+    """Wall time per simulated second against the simulated duration."""
+    model, y0 = static_start(n_segments)
+    out = []
+    for d in durations:
+        forward, _ = make_forward(d, solver=solver)
+        jax.block_until_ready(forward(model, y0))
+        wall, _ = _best(lambda f=forward: f(model, y0), 2)
+        out.append(dict(duration=d, per_sim_s=wall / d))
+    return out
+
+
+def implicit_case(n_segments, duration, solver="kvaerno5", rtol=1e-6, atol=1e-8):
+    """An implicit diffrax solver (dense Newton Jacobian) on the same case."""
+    model, y0 = static_start(n_segments)
+    forward, _ = make_forward(duration, solver=solver, rtol=rtol, atol=atol)
     t = time.perf_counter()
-    for k in range(2):
-        e = jnp.zeros(2).at[k].set(fd_step)
-        fd.append((f_loss(p0 + e, model, y0) - f_loss(p0 - e, model, y0)) / (2 * fd_step))
-    fd = np.asarray(jax.block_until_ready(jnp.stack(fd)))
-    fd_wall = time.perf_counter() - t
-    return dict(
-        segments=n_segments, duration=duration, steps=int(steps), max_steps=cap,
-        loss=float(val), grad=np.asarray(grad).tolist(), grad_fd=fd.tolist(),
-        grad_rel_err=(np.abs(np.asarray(grad) - fd) / np.abs(fd)).tolist(),
-        forward_wall=fwd_wall, gradient_wall=grad_wall, ratio=grad_wall / fwd_wall,
-        fd_wall=fd_wall, fd_ratio=fd_wall / fwd_wall,
-        forward_first_call=first_fwd, gradient_first_call=first_grad,
-        gradient_compile_estimate=first_grad - grad_wall,
-        load=_load(),
-    )
+    _, steps, rejected = jax.block_until_ready(forward(model, y0))
+    first = time.perf_counter() - t
+    wall, _ = _best(lambda: forward(model, y0), 1)
+    return dict(segments=n_segments, duration=duration, solver=solver, rtol=rtol,
+                steps=int(steps), rejected=int(rejected), per_sim_s=wall / duration,
+                first_call=first, load=_load())
 
 
 if __name__ == "__main__":
@@ -266,6 +380,8 @@ if __name__ == "__main__":
     if which == "single":
         print(json.dumps(single_case(50, 10.0), indent=1))
     elif which == "batch":
-        print(json.dumps(batched(50, 8, 5.0), indent=1))
+        print(json.dumps(batched(50, 8, 2.0), indent=1))
     elif which == "grad":
         print(json.dumps(gradient(50, 5.0), indent=1))
+    elif which == "accuracy":
+        print(json.dumps(accuracy(50, 10.0), indent=1))
