@@ -14,7 +14,13 @@ def markdown(res: dict) -> str:
     out = [f"Run {m['date']} on {m['cpu']}, {m['cores']} cores shared with other jobs (load "
            f"average {res['load_start'][0]:.1f} at the start, {res['load_end'][0]:.1f} at the end); "
            f"Python {m['python']}, jax {v['jax']}, equinox {v['equinox']}, diffrax {v['diffrax']}, "
-           f"moordyn {v['moordyn']}, moorpy {v['moorpy']}.", ""]
+           f"moordyn {v['moordyn']}, moorpy {v['moorpy']}."]
+    if "single_measured" in res:
+        out[-1] += f" Single cases and accuracy re-measured, finished {res['single_measured']}."
+    for r in res.get("remeasured", []):
+        out[-1] += (f" Re-measured {', '.join(r['sections'])} from {r['date']} (load average "
+                    f"{r['load'][0]:.1f}).")
+    out.append("")
     out += ["Accuracy, vivjax against MoorDyn (RK4) and MoorPy:", "",
             "| case | quantity | vivjax vs MoorDyn | vivjax vs MoorPy | MoorDyn vs MoorPy |",
             "|---|---|---|---|---|"]
