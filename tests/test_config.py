@@ -31,6 +31,10 @@ BAD = {
                           "riser.point_loads.0.node"),
     "unknown table": (BASE + '[hydrodynamics]\ndrag_normal = "no_such_table"\n',
                       "hydrodynamics.drag_normal"),
+    "imex on a cable": (BASE.replace("segments = 10", "segments = 10\ntension_only = true")
+                        + '[simulation]\nsolver = "imex"\n', "simulation.solver"),
+    "negative step": (BASE + "[simulation]\nsolver = \"verlet\"\ntime_step = -0.01\n",
+                      "simulation.time_step"),
 }
 BAD["inner not below outer"] = (
     BASE.replace("outer_diameter = 0.1", "outer_diameter = 0.1\ninner_diameter = 0.2"),

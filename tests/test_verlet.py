@@ -10,7 +10,7 @@ import pytest
 
 from vivjax.dynamics import mechanical_energy
 from vivjax.results import dynamic_results
-from vivjax.simulate import initial_state, solve_dynamics
+from vivjax.simulate import initial_state, simulate, solve_dynamics
 from vivjax.statics import solve_statics
 from vivjax.structure import strain_energy
 from vivjax.verlet import highest_frequency_bound, stable_time_step
@@ -143,3 +143,22 @@ def test_gradient_matches_finite_differences(forced_wake):
         fd = (f(p + e) - f(p - e)) / (2 * h)
         assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6), i
     assert float(jnp.min(jnp.abs(grad))) > 0
+
+
+def test_simulate_lines_steps_up_with_outputs(forced_wake):
+    """simulate rounds Verlet's step to fit the output interval; chunk restarts (which
+    re-evaluate the forces at the true velocity) change the result by less than the
+    scheme's own error."""
+    model, y0 = forced_wake
+    out = 0.25
+    k = int(np.ceil(out / float(stable_time_step(model))))
+    traj = simulate(model, y0, 3.0, out, solver="verlet", chunk_outputs=4, progress=False)
+    assert traj.steps == 12 * k
+    ts = jnp.asarray(traj.time)
+    one, _ = _verlet(model, y0, out / k, 3.0, ts)
+    ref = solve_dynamics(model, y0, 0.0, 3.0, ts, rtol=1e-11, atol=1e-12,
+                         max_steps=200_000).ys
+    chunked = float(np.max(np.abs(traj.position - np.asarray(one.position))))
+    error = float(jnp.max(jnp.abs(one.position - ref.position)))
+    print(f"chunked vs one solve {chunked:.2e} m, one solve vs reference {error:.2e} m")
+    assert chunked < error

@@ -318,6 +318,10 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         model = eqx.tree_at(lambda m: m.section.bending_damping, model,
                             2.0 * zeta_b * jnp.sqrt(k_joint * m_t * l0**3 / 6.0))
     sim, st = c["simulation"], c["statics"]
+    if sim["solver"] == "imex" and riser["tension_only"]:
+        raise ConfigError("simulation.solver = 'imex': not available with riser.tension_only "
+                          "= true (the implicit tension is not smooth at slack); use 'verlet' "
+                          "or 'dopri5'")
     settings = SimulationSettings(
         duration=sim["duration"],
         output_interval=sim["output_interval"],
