@@ -93,13 +93,17 @@ def test_static_and_modes_file(tmp_path):
         assert top[0] == pytest.approx(1000.0, rel=1e-6)
 
 
-def test_interrupted_run_resumes_to_the_same_file(tmp_path, monkeypatch):
+@pytest.mark.parametrize("solver", ["dopri5", "imex"])
+def test_interrupted_run_resumes_to_the_same_file(tmp_path, monkeypatch, solver):
+    """Also for a constant-step solver whose default step depends on the state: the
+    resumed run takes the uninterrupted run's step."""
     from vivjax import io, pipeline
     from vivjax.config import load_config
 
     cfg = tmp_path / "beam.toml"
-    cfg.write_text(tensioned_beam(10, extra="""
+    cfg.write_text(tensioned_beam(10, extra=f"""
 [simulation]
+solver = "{solver}"
 duration = 1.0
 output_interval = 0.1
 chunk_outputs = 3

@@ -75,7 +75,8 @@ from jaxtyping import Array, Float
 from .dynamics import State, accelerations, apply_constraints, prescribed_motion, rhs
 from .linalg3 import solve3
 from .model import Model
-from .structure import axial_pair_forces, joint_stiffness, pressure_tension, segment_geometry
+from .structure import axial_pair_forces, pressure_tension, segment_geometry
+from .verlet import frequency_bound
 
 
 class _Rates(eqx.Module):
@@ -223,23 +224,11 @@ def transverse_frequency_bound(model: Model, position, tension_factor: float = 1
     the string stencil 4 T / l0 with T = ``tension_factor`` x the largest |effective
     tension| at ``position`` (the dynamic tension exceeds the static one), the bending
     stencil 16 k_j / l0^2, the seabed and the elastic supports."""
-    sec, fl = model.section, model.fluid
-    l0 = sec.length
-    mass_seg = (sec.mass_per_length + fl.density * sec.inner_area) * l0
-    zero = jnp.zeros(1, dtype=l0.dtype)
-    mass = 0.5 * (jnp.concatenate([mass_seg, zero]) + jnp.concatenate([zero, mass_seg]))
     r = jnp.asarray(position)
     r, _ = apply_constraints(model, t, r, jnp.zeros_like(r))  # the ends where they are at t
     tension, _ = axial_tension(model, r, jnp.zeros_like(r))
     tmax = tension_factor * jnp.max(jnp.abs(tension + pressure_tension(model, r)))
-    k_geo = tmax / l0
-    k_node = 2.0 * (jnp.concatenate([k_geo, zero]) + jnp.concatenate([zero, k_geo]))
-    kj = joint_stiffness(model)
-    k_bend = 16.0 * jnp.max(kj, initial=0.0) / jnp.min(l0) ** 2
-    contact = 0.5 * (jnp.concatenate([l0, zero]) + jnp.concatenate([zero, l0]))
-    k_sea = model.environment.seabed.stiffness * contact
-    k_sup = jnp.max(model.boundary.support_stiffness, axis=-1)
-    return jnp.sqrt(jnp.max((k_node + k_bend + k_sea + k_sup) / mass))
+    return frequency_bound(model, tmax / model.section.length)
 
 
 def default_time_step(model: Model, position, t=0.0, safety: float = 0.9,

@@ -131,7 +131,8 @@ def run_dynamics(config: Config, path, progress=None, resume: bool = False):
             traj = simulate(
                 model, y0, (n_total - done) * st.output_interval, st.output_interval,
                 solver=st.solver, rtol=st.rtol, atol=st.atol, max_steps=st.max_steps,
-                time_step=st.time_step, chunk_outputs=st.chunk_outputs, start_index=done,
+                time_step=st.time_step, step_position=out.solution.position,
+                chunk_outputs=st.chunk_outputs, start_index=done,
                 on_chunk=on_chunk, progress=progress,
             )
             steps = traj.steps

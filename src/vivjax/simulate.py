@@ -88,8 +88,9 @@ def solve_dynamics(
     differentiable (``RecursiveCheckpointAdjoint`` by default, memory bounded by
     ``max_steps``). ``solver`` names a diffrax solver (see :data:`SOLVERS`); implicit
     solvers (``kvaerno5``) use a PID controller too. ``constant_step`` (or ``rtol = 0``)
-    with ``dt0`` gives a constant step ``dt0``. ``verlet`` always runs at a constant step:
-    ``dt0``, by default :func:`vivjax.verlet.stable_time_step` (rtol and atol unused)."""
+    with ``dt0`` gives a constant step ``dt0``. ``verlet`` and ``imex`` always run at a
+    constant step: ``dt0``, by default :func:`vivjax.verlet.stable_time_step` and
+    :func:`vivjax.imex.default_time_step` (rtol and atol unused)."""
     # barriers stop XLA from fusing work across the Runge-Kutta stages (measured 4-5x on
     # the seed riser's right-hand side, experiments/bench/profile_rhs.py)
     barrier = jax.lax.optimization_barrier
@@ -149,6 +150,7 @@ def simulate(
     atol: float = 1e-8,
     max_steps: int | None = None,
     time_step: float | None = None,
+    step_position=None,
     chunk_outputs: int = 50,
     t_start: float = 0.0,
     start_index: int = 0,
@@ -164,7 +166,9 @@ def simulate(
     run. ``time_step`` runs the solver at that constant step; ``verlet`` and ``imex`` always
     run at a constant step, by default :func:`vivjax.verlet.stable_time_step` or
     :func:`vivjax.imex.default_time_step`, rounded down so that a whole number of steps fits
-    in ``output_interval`` (outputs fall on step ends). Raises
+    in ``output_interval`` (outputs fall on step ends); ``imex``'s is computed at
+    ``step_position`` (default ``y0.position``) with the ends at ``t_start``, so a resumed
+    run that passes the run's initial position takes the same step. Raises
     :class:`SimulationError` if a chunk fails."""
     require_x64()
     n_out = int(round(duration / output_interval))
@@ -172,8 +176,6 @@ def simulate(
         raise ValueError("duration must be at least one output_interval")
     chunk = min(chunk_outputs, n_out)
     t_end = t_start + (start_index + n_out) * output_interval
-    if max_steps is None:
-        max_steps = default_max_steps(model, chunk * output_interval)
     dt0 = None
     if solver in CONSTANT_STEP_SOLVERS or time_step is not None:
         if time_step is not None:
@@ -181,11 +183,15 @@ def simulate(
         elif solver == "verlet":
             step = float(stable_time_step(model))
         else:
-            step = float(imex_time_step(model, y0.position,
-                                        t_start + start_index * output_interval))
+            at = y0.position if step_position is None else step_position
+            step = float(imex_time_step(model, jnp.asarray(at), t_start))
         if solver in CONSTANT_STEP_SOLVERS:
             step = output_interval / np.ceil(output_interval / step * (1 - 1e-12))
         dt0 = jnp.asarray(step)
+    if max_steps is None:
+        max_steps = default_max_steps(model, chunk * output_interval)
+        if dt0 is not None:  # a constant step takes exactly this many
+            max_steps = max(max_steps, int(np.ceil(chunk * output_interval / step)) + 10)
     times, pos, vel, lift = [], [], [], []
     steps = 0
     y = y0

@@ -81,6 +81,26 @@ class VelocityVerlet(diffrax.AbstractSolver):
         return terms.vf(t0, y0, args)
 
 
+def frequency_bound(model: Model, segment_stiffness):
+    """Gershgorin bound (rad/s) on the highest frequency of M^-1 K per node, with
+    ``segment_stiffness`` (N/m per segment) acting between the two end nodes of each
+    segment, plus bending, seabed and elastic supports (see
+    :func:`highest_frequency_bound`); structure and contents mass only."""
+    sec, fl = model.section, model.fluid
+    l0 = sec.length
+    zero = jnp.zeros(1, dtype=l0.dtype)
+
+    def to_nodes(x):
+        return jnp.concatenate([x, zero]) + jnp.concatenate([zero, x])
+
+    mass = 0.5 * to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * l0)
+    k_node = 2.0 * to_nodes(segment_stiffness)
+    k_bend = 16.0 * jnp.max(joint_stiffness(model), initial=0.0) / jnp.min(l0) ** 2
+    k_sea = model.environment.seabed.stiffness * 0.5 * to_nodes(l0)
+    k_sup = jnp.max(model.boundary.support_stiffness, axis=-1)
+    return jnp.sqrt(jnp.max((k_node + k_bend + k_sea + k_sup) / mass))
+
+
 def highest_frequency_bound(model: Model):
     """Upper bound (rad/s) on the highest natural frequency of the discretised riser.
 
@@ -92,23 +112,8 @@ def highest_frequency_bound(model: Model):
     the elastic supports their stiffness. A tension T adds 4 T / l0 per node (the string
     stencil) and is taken at the axial force of a 1% strain.
     """
-    sec, fl = model.section, model.fluid
-    l0 = sec.length
-    mass_seg = (sec.mass_per_length + fl.density * sec.inner_area) * l0
-    zero = jnp.zeros(1, dtype=l0.dtype)
-    mass = 0.5 * (jnp.concatenate([mass_seg, zero]) + jnp.concatenate([zero, mass_seg]))
-    k_ax = sec.axial_stiffness / l0
-    k_geo = 0.01 * sec.axial_stiffness / l0
-    k_seg = k_ax + k_geo
-    k_node = 2.0 * (jnp.concatenate([k_seg, zero]) + jnp.concatenate([zero, k_seg]))
-    kj = joint_stiffness(model)
-    lj = jnp.min(l0)
-    k_bend = 16.0 * jnp.max(kj, initial=0.0) / lj**2
-    contact = 0.5 * (jnp.concatenate([l0, zero]) + jnp.concatenate([zero, l0]))
-    k_sea = model.environment.seabed.stiffness * contact
-    k_sup = jnp.max(model.boundary.support_stiffness, axis=-1)
-    omega2 = (k_node + k_bend + k_sea + k_sup) / mass
-    return jnp.sqrt(jnp.max(omega2))
+    ea_over_l0 = model.section.axial_stiffness / model.section.length
+    return frequency_bound(model, 1.01 * ea_over_l0)
 
 
 def stable_time_step(model: Model, safety: float = 0.9):
