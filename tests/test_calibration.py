@@ -322,11 +322,14 @@ initial = 1.0
 initial = -1.0
 [calibration.optimizer]
 method = "sgd"
+[calibration.simulation]
+solver = "dorpi5"
 """)
     with pytest.raises(CalibrationConfigError) as info:
         parse_calibration_config(text, tmp_path)
     text = str(info.value)
     assert "drag_normall" in text and "added_mass_normal" in text and "sgd" in text
+    assert "calibration.simulation.solver" in text and "dorpi5" in text
 
 
 # --- the command and the shipped campaign ------------------------------------------------

@@ -40,6 +40,7 @@ from tqdm.auto import tqdm
 
 from .._precision import require_x64
 from ..model import Hydrodynamics
+from ..simulate import SOLVERS
 from ..tables import COEFFICIENT_KEYS, CoefficientTable
 from .losses import (
     FLEXIBLE_TERMS,
@@ -237,7 +238,8 @@ def parse_calibration_config(text: str, base_dir: str | os.PathLike = ".",
     window = get("data", "window", None, "pair", lambda v: v[0] < v[1], "[t_start, t_end] in s")
     max_samples = get("data", "max_samples", 400, "int", lambda v: v >= 4, "an integer >= 4")
     warmup = float(get("data", "warmup", 0.0, "float", lambda v: v >= 0, "a number >= 0"))
-    solver = get("simulation", "solver", "dopri5", "str")
+    solver = get("simulation", "solver", "dopri5", "str", lambda v: v in SOLVERS,
+                 f"one of {', '.join(SOLVERS)}")
     rtol = float(get("simulation", "rtol", 1e-7, "float", lambda v: v > 0, "a number > 0"))
     atol = float(get("simulation", "atol", 1e-9, "float", lambda v: v > 0, "a number > 0"))
     max_steps = get("simulation", "max_steps", 4096, "int", lambda v: v > 0, "an integer > 0")
