@@ -153,9 +153,10 @@ def single_case(n_segments, duration, solver="verlet", rtol=1e-6, atol=1e-8, rep
 
 
 def _top_tension(model, ts, ys):
+    """Top support force magnitude (N) at the saved states (traceable)."""
     res = jax.vmap(lambda t, r, v, w: dynamic_results(model, t, r, v, w)["reaction_top"])(
         ts, ys.position, ys.velocity, ys.lift)
-    return np.linalg.norm(np.asarray(res), axis=-1)
+    return jnp.sqrt(jnp.sum(res**2, axis=-1))
 
 
 def accuracy(n_segments, duration, output_interval=0.1):
@@ -170,7 +171,7 @@ def accuracy(n_segments, duration, output_interval=0.1):
         fwd, ts = make_forward(duration, solver=solver, output_interval=output_interval,
                                max_steps=2_000_000, **kw)
         ys, steps, _ = jax.block_until_ready(fwd(model, y0))
-        return _top_tension(model, ts, ys), int(steps)
+        return np.asarray(_top_tension(model, ts, ys)), int(steps)
 
     ref, ref_steps = vj("dopri5", rtol=1e-10, atol=1e-10)
     span = float(ref.max() - ref.min())
@@ -295,7 +296,7 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
         m = eqx.tree_at(get, model, p)
         sol = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
                              dt0=jnp.asarray(dt) if solver == "verlet" else None, throw=False)
-        return jnp.mean(_top_tension_jnp(m, ts, sol.ys))
+        return jnp.mean(_top_tension(m, ts, sol.ys))
 
     p0 = get(model)
     f_loss = eqx.filter_jit(loss)
@@ -339,12 +340,6 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
                    grad_max_abs_diff_over_max=float(np.max(np.abs(flat_g - fd_vals)) / scale),
                    grad_nonzero=int(np.sum(np.abs(fd_vals) > 1e-9 * scale)))
     return out
-
-
-def _top_tension_jnp(model, ts, ys):
-    res = jax.vmap(lambda t, r, v, w: dynamic_results(model, t, r, v, w)["reaction_top"])(
-        ts, ys.position, ys.velocity, ys.lift)
-    return jnp.sqrt(jnp.sum(res**2, axis=-1))
 
 
 def duration_scaling(n_segments=50, durations=(2.0, 5.0, 10.0, 20.0, 40.0), solver="verlet"):
