@@ -7,7 +7,9 @@ serves every chunk (times are arguments, shapes fixed), a progress bar and the H
 are updated between chunks, and no host callback sits inside the compiled code, so JAX's
 persistent compilation cache applies (DESIGN.md). The default step cap per chunk scales
 with the chunk's duration over the axial wave time step l0 sqrt(m / EA), so a long run
-of a stiff line does not stop at an arbitrary cap.
+of a stiff line does not stop at an arbitrary cap. The constant-step solvers (``verlet``,
+``imex``) run each chunk through :func:`vivjax.fixed_step.integrate_fixed_step`, the same
+solvers' steps in a lean scan without diffrax's controller and save bookkeeping.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from tqdm.auto import tqdm
 
 from ._precision import require_x64
 from .dynamics import State, rhs
+from .fixed_step import integrate_fixed_step
 from .imex import IMEXNewmark
 from .imex import default_time_step as imex_time_step
 from .model import Model
@@ -130,6 +133,12 @@ def _chunk(model, y0, t0, t1, ts, solver, rtol, atol, max_steps, dt0):
     return sol.ys, sol.result == diffrax.RESULTS.successful, sol.stats["num_steps"]
 
 
+@eqx.filter_jit
+def _fixed_chunk(model, y0, t0, dt, n_outputs, steps_per_output, solver):
+    ys = integrate_fixed_step(model, y0, t0, dt, n_outputs, steps_per_output, solver)
+    return ys, jnp.all(jnp.isfinite(ys.position), axis=(1, 2))
+
+
 @dataclass
 class Trajectory:
     time: np.ndarray  # (nt,)
@@ -186,7 +195,8 @@ def simulate(
             at = y0.position if step_position is None else step_position
             step = float(imex_time_step(model, jnp.asarray(at), t_start))
         if solver in CONSTANT_STEP_SOLVERS:
-            step = output_interval / np.ceil(output_interval / step * (1 - 1e-12))
+            per_output = int(np.ceil(output_interval / step * (1 - 1e-12)))
+            step = output_interval / per_output
         dt0 = jnp.asarray(step)
     if max_steps is None:
         max_steps = default_max_steps(model, chunk * output_interval)
@@ -204,18 +214,30 @@ def simulate(
         k = np.arange(1, chunk + 1)
         ts_np = np.minimum(t_start + (first + k) * output_interval, t_end)
         t1 = float(ts_np[-1])
-        ys, ok, nsteps = _chunk(model, y, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(ts_np),
-                                solver, rtol, atol, max_steps, dt0)
-        if not bool(ok) or not bool(jnp.all(jnp.isfinite(ys.position))):
+        take = min(chunk, n_out - done)
+        if solver in CONSTANT_STEP_SOLVERS:
+            # the lean loop (vivjax.fixed_step); a last, shorter chunk runs the full chunk
+            # (one compiled function) and keeps its first outputs
+            ys, finite = _fixed_chunk(model, y, jnp.asarray(t0), dt0, chunk, per_output,
+                                      solver)
+            ok = bool(jnp.all(finite[:take]))
+            nsteps = take * per_output
+        else:
+            ys, ok, nsteps = _chunk(model, y, jnp.asarray(t0), jnp.asarray(t1),
+                                    jnp.asarray(ts_np), solver, rtol, atol, max_steps, dt0)
+            ok = bool(ok) and bool(jnp.all(jnp.isfinite(ys.position)))
+        if not ok:
+            why = (f"the state became non-finite at the constant step {step:.4g} s; lower "
+                   "simulation.time_step"
+                   if solver in CONSTANT_STEP_SOLVERS else
+                   f"{int(nsteps)} steps; cap simulation.max_steps = {max_steps}. Raise "
+                   "simulation.max_steps, loosen rtol/atol, lower simulation.time_step")
             raise SimulationError(
-                f"time integration failed between t = {t0:g} s and {t1:g} s "
-                f"({int(nsteps)} steps; cap simulation.max_steps = {max_steps}). "
-                "Raise simulation.max_steps, loosen rtol/atol, lower simulation.time_step, "
+                f"time integration failed between t = {t0:g} s and {t1:g} s ({why}), "
                 "or check the model for an "
                 "instability (compression without bending stiffness, slack tension-only line)."
             )
         steps += int(nsteps)
-        take = min(chunk, n_out - done)
         chunk_states = jax.tree_util.tree_map(lambda a, n=take: np.asarray(a)[:n], ys)
         if on_chunk is not None:
             on_chunk(ts_np[:take], chunk_states)

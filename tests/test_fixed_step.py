@@ -1,0 +1,126 @@
+"""The lean constant-step loop (vivjax.fixed_step): the same trajectory as the solvers
+driven by diffrax's loop, reverse-mode gradients with the step ends on the outputs
+against central finite differences, and a vmapped batch against single runs."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from vivjax.fixed_step import integrate_fixed_step
+from vivjax.imex import default_time_step
+from vivjax.results import dynamic_results
+from vivjax.simulate import initial_state, solve_dynamics
+from vivjax.statics import solve_statics
+from vivjax.verlet import stable_time_step
+
+from cases import forced_riser
+from support import model_from, straight
+
+WAKE = """
+[hydrodynamics.lift_model]
+model = "wake_oscillator"
+"""
+
+OUTPUT = 0.1  # s
+N_OUT = 20
+
+
+def _riser(text):
+    _, model, _ = model_from(text)
+    r = jnp.asarray(solve_statics(model, straight(text)).position)
+    return model, initial_state(model, r)
+
+
+@pytest.fixture(scope="module")
+def riser():
+    """With a wake-oscillator state (Verlet)."""
+    return _riser(forced_riser() + WAKE)
+
+
+@pytest.fixture(scope="module")
+def riser_no_wake():
+    """Without it: IMEX's default step does not account for the wake oscillator's
+    explicit update (docs/theory.md)."""
+    return _riser(forced_riser())
+
+
+def _steps(model, y0, solver):
+    dt = float(stable_time_step(model) if solver == "verlet"
+               else default_time_step(model, y0.position))
+    k = int(np.ceil(OUTPUT / dt))
+    return OUTPUT / k, k
+
+
+@pytest.mark.parametrize("solver", ["verlet", "imex"])
+def test_same_trajectory_as_the_diffrax_loop(riser, riser_no_wake, solver):
+    model, y0 = riser if solver == "verlet" else riser_no_wake
+    dt, k = _steps(model, y0, solver)
+    ys = eqx.filter_jit(integrate_fixed_step)(model, y0, 0.0, dt, N_OUT, k, solver)
+    ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
+    ref = solve_dynamics(model, y0, 0.0, ts[-1], ts, solver=solver, dt0=dt,
+                         max_steps=10 * N_OUT * k).ys
+    scale = float(jnp.max(jnp.abs(ref.position - y0.position)))
+    diff = float(jnp.max(jnp.abs(ys.position - ref.position)))
+    lift = float(jnp.max(jnp.abs(ys.lift - ref.lift), initial=0.0))
+    print(f"{solver}: {k} steps per output, largest motion {scale:.3g} m, "
+          f"difference {diff:.2e} m, lift-state difference {lift:.2e}")
+    assert scale > 0.1  # the riser moves
+    # the same arithmetic, up to the rounding of the step times
+    assert diff < 1e-9 * scale
+    if solver == "verlet":
+        assert float(jnp.max(jnp.abs(ref.lift))) > 1e-2  # the wake state moves
+    assert lift < 1e-9 * max(float(jnp.max(jnp.abs(ref.lift), initial=0.0)), 1.0)
+
+
+def test_gradient_with_steps_on_the_outputs_matches_finite_differences(riser):
+    """Step ends on every output time: the configuration in which diffrax 0.7.2's
+    checkpointed reverse pass went wrong on the benchmark riser (docs/theory.md)."""
+    model, y0 = riser
+    dt, k = _steps(model, y0, "verlet")
+    ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
+
+    def loss(p):
+        m = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
+                                   m.hydrodynamics.added_mass_normal.value), model, (p[0], p[1]))
+        ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet")
+        res = jax.vmap(dynamic_results, in_axes=(None, 0, 0, 0, 0))(
+            m, ts, ys.position, ys.velocity, ys.lift)
+        return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
+
+    p = jnp.asarray([1.1, 0.9])
+    grad = eqx.filter_jit(jax.grad(loss))(p)
+    f = eqx.filter_jit(loss)
+    for i in range(2):
+        h = 1e-5 * float(p[i])
+        e = jnp.zeros(2).at[i].set(h)
+        fd = (f(p + e) - f(p - e)) / (2 * h)
+        print(f"parameter {i}: reverse {float(grad[i]):.8g}, central differences {float(fd):.8g}")
+        assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6), i
+    assert float(jnp.min(jnp.abs(grad))) > 0
+
+
+def test_vmapped_batch_equals_single_runs(riser_no_wake):
+    model, y0 = riser_no_wake
+    dt, k = _steps(model, y0, "imex")
+    cds = jnp.asarray([0.8, 1.3])
+
+    def final(cd):
+        m = eqx.tree_at(lambda m: m.hydrodynamics.drag_normal.value, model, cd)
+        return integrate_fixed_step(m, y0, 0.0, dt, 5, k, "imex").position[-1]
+
+    batch = eqx.filter_jit(jax.vmap(final))(cds)
+    single = [eqx.filter_jit(final)(cd) for cd in cds]
+    for b, s in zip(batch, single, strict=True):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(s), rtol=0, atol=1e-10)
+    # the drag coefficient changes the answer: the batch is not one case repeated
+    assert float(jnp.max(jnp.abs(batch[0] - batch[1]))) > 1e-4
+
+
+def test_bad_arguments_name_the_problem(riser):
+    model, y0 = riser
+    with pytest.raises(ValueError, match="solver = 'dopri5'"):
+        integrate_fixed_step(model, y0, 0.0, 0.01, 2, 2, "dopri5")
+    with pytest.raises(ValueError, match="steps_per_output = 0"):
+        integrate_fixed_step(model, y0, 0.0, 0.01, 2, 0, "verlet")
