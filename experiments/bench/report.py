@@ -102,6 +102,11 @@ def markdown(res: dict) -> str:
         out += ["", f"The same gradient with IMEX ({gi['steps']} steps): forward {gi['forward_wall']:.3f} s, "
                 f"gradient {gi['gradient_wall']:.3f} s ({gi['ratio']:.2f} x forward), reverse vs FD "
                 f"{100 * gi.get('grad_max_abs_diff_over_max', float('nan')):.1f}% of the largest entry."]
+    gd = res.get("gradient_diffrax")
+    if gd:
+        out += ["", f"Through diffrax's loop (`RecursiveCheckpointAdjoint`, unrounded step): "
+                f"forward {gd['forward_wall']:.3f} s, gradient {gd['gradient_wall']:.3f} s "
+                f"({gd['ratio']:.2f} x forward)."]
     gm = res.get("gradient_memory")
     if gm:
         mf, mg = gm.get("memory_forward") or {}, gm.get("memory_gradient") or {}

@@ -172,6 +172,8 @@ def main(argv=None) -> dict:
         print("gradient ...", flush=True)
         res["gradient"] = timing.gradient(50, 5.0)
         res["gradient_imex"] = timing.gradient(50, 5.0, solver="imex")
+        # the same gradient through diffrax's loop, for contrast (no FD)
+        res["gradient_diffrax"] = timing.gradient(50, 5.0, loop="diffrax", fd=False)
     if "memory" in run:
         print("gradient memory, 600 s at 100 segments ...", flush=True)
         res["gradient_memory"] = gradient_memory()

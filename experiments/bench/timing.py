@@ -27,6 +27,8 @@ from moordyn_case import MoorDynCase
 from vivjax.build import build_model, initial_positions
 from vivjax.config import parse_config
 from vivjax.dynamics import rhs
+from vivjax.fixed_step import integrate_fixed_step
+from vivjax.imex import default_time_step as imex_time_step
 from vivjax.results import dynamic_results
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
@@ -63,11 +65,28 @@ def verlet_step(model, output_interval):
     return output_interval / np.ceil(output_interval / dt * (1 - 1e-12))
 
 
+def fixed_step(model, y0, solver, output_interval):
+    """The constant step :func:`vivjax.simulate.simulate` takes for ``solver`` ("verlet" or
+    "imex"): its default, rounded down to a whole number of steps per output. Returns
+    (step, steps per output)."""
+    dt = float(stable_time_step(model) if solver == "verlet"
+               else imex_time_step(model, y0.position, 0.0))
+    k = int(np.ceil(output_interval / dt * (1 - 1e-12)))
+    return output_interval / k, k
+
+
 def make_forward(duration, solver="verlet", output_interval=0.1, rtol=1e-6, atol=1e-8,
-                 max_steps=200_000, dt0=None):
-    """A jitted forward run returning saved states, steps and rejected steps. For Verlet the
-    step ``dt0`` (default :func:`verlet_step`) is an argument of the compiled function."""
-    ts = jnp.asarray(np.arange(1, int(round(duration / output_interval)) + 1) * output_interval)
+                 max_steps=200_000, dt0=None, loop="fixed"):
+    """A jitted forward run returning saved states, steps and rejected steps.
+
+    ``verlet`` and ``imex`` run as :func:`vivjax.simulate.simulate` runs them: the lean
+    constant-step loop (:func:`vivjax.fixed_step.integrate_fixed_step`) at the default step
+    rounded to the outputs (``dt0`` overrides it; the step is an argument of the compiled
+    function). ``loop="diffrax"`` runs them through ``diffrax.diffeqsolve`` instead, for
+    contrast; the other solvers always go through diffrax."""
+    n_out = int(round(duration / output_interval))
+    ts = jnp.asarray(np.arange(1, n_out + 1) * output_interval)
+    fixed = solver in ("verlet", "imex")
 
     @eqx.filter_jit
     def run(model, y0, dt):
@@ -75,11 +94,22 @@ def make_forward(duration, solver="verlet", output_interval=0.1, rtol=1e-6, atol
                              max_steps=max_steps, dt0=dt, throw=False)
         return sol.ys, sol.stats["num_steps"], sol.stats["num_rejected_steps"]
 
+    @eqx.filter_jit
+    def run_fixed(model, y0, dt, k):
+        ys = integrate_fixed_step(model, y0, 0.0, dt, n_out, k, solver)
+        return ys, jnp.asarray(n_out * k), jnp.asarray(0)
+
     def forward(model, y0):
-        dt = None
-        if solver == "verlet":
-            dt = jnp.asarray(verlet_step(model, output_interval) if dt0 is None else dt0)
-        return run(model, y0, dt)
+        if not fixed:
+            return run(model, y0, None)
+        if dt0 is None:
+            dt, k = fixed_step(model, y0, solver, output_interval)
+        else:  # given outside a trace (a vmapped batch traces the model)
+            k = int(round(output_interval / dt0))
+            dt = output_interval / k
+        if loop == "diffrax":
+            return run(model, y0, jnp.asarray(dt))
+        return run_fixed(model, y0, jnp.asarray(dt), k)
 
     return forward, ts
 
@@ -204,7 +234,8 @@ def batched(n_segments, batch, duration, solver="verlet", rtol=1e-6, atol=1e-8, 
     MoorDyn's per-case time is measured on ``md_cases`` cases (its cost per case does not
     depend on the batch size); ``md_per_case`` reuses a measured value."""
     model, y0 = static_start(n_segments)
-    dt0 = verlet_step(model, 0.1) if solver == "verlet" else None  # outside the trace
+    # the step outside the trace (the vmapped model is traced)
+    dt0 = fixed_step(model, y0, solver, 0.1)[0] if solver in ("verlet", "imex") else None
     forward, _ = make_forward(duration, solver=solver, rtol=rtol, atol=atol, dt0=dt0)
     cds = jnp.linspace(0.8, 1.2, batch)
 
@@ -273,20 +304,32 @@ def _memory(compiled):
                 + m.output_size_in_bytes)
 
 
-def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=True):
+def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=True,
+             loop="fixed"):
     """Reverse-mode gradient of the mean top tension w.r.t. every entry of the CD, CL and CM
     tables, against the forward time and against central finite differences (two forward
     runs per entry). Memory: XLA's buffer assignment of the compiled functions
-    (``memory_analysis``: temporaries + arguments + outputs)."""
+    (``memory_analysis``: temporaries + arguments + outputs).
+
+    ``loop="fixed"`` integrates as :func:`vivjax.simulate.simulate` does (the lean loop at
+    the default step rounded to the 0.1 s outputs, checkpointed per output);
+    ``loop="diffrax"`` through ``diffeqsolve`` with ``RecursiveCheckpointAdjoint``, at the
+    unrounded default step: with step ends on the save times its reverse gradient is wrong
+    under the default checkpoints (diffrax 0.7.2, also with its own Heun;
+    docs/benchmarks.md)."""
     model, y0 = table_model(n_segments)
-    forward, ts = make_forward(duration, solver=solver, max_steps=2_000_000)
-    _, steps, _ = forward(model, y0)
-    # a step cap just above what the run needs keeps the checkpoint buffer small
-    cap = int(1.05 * int(steps)) + 10
-    # Verlet's default step, not rounded to the outputs: with step ends on the save times,
-    # the reverse gradient under RecursiveCheckpointAdjoint's default checkpoints is wrong
-    # (diffrax 0.7.2, also with its own Heun; docs/benchmarks.md)
-    dt = float(stable_time_step(model))
+    output_interval = 0.1
+    n_out = int(round(duration / output_interval))
+    ts = jnp.asarray(np.arange(1, n_out + 1) * output_interval)
+    dt, k = fixed_step(model, y0, solver, output_interval)
+    if loop == "diffrax":
+        dt = float(stable_time_step(model) if solver == "verlet"
+                   else imex_time_step(model, y0.position, 0.0))
+        steps = int(np.ceil(float(ts[-1]) / dt))
+        # a step cap just above what the run needs keeps the checkpoint buffer small
+        cap = int(1.05 * steps) + 10
+    else:
+        cap = steps = n_out * k
 
     def get(m):
         hyd = m.hydrodynamics
@@ -294,9 +337,12 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
 
     def loss(p, model, y0):
         m = eqx.tree_at(get, model, p)
-        sol = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
-                             dt0=jnp.asarray(dt) if solver == "verlet" else None, throw=False)
-        return jnp.mean(_top_tension(m, ts, sol.ys))
+        if loop == "diffrax":
+            ys = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
+                                dt0=jnp.asarray(dt), throw=False).ys
+        else:
+            ys = integrate_fixed_step(m, y0, 0.0, dt, n_out, k, solver)
+        return jnp.mean(_top_tension(m, ts, ys))
 
     p0 = get(model)
     f_loss = eqx.filter_jit(loss)
@@ -313,8 +359,8 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     mem_g = _memory(jax.jit(jax.value_and_grad(loss)).lower(p0, model, y0).compile())
     flat_g = np.concatenate([np.ravel(np.asarray(g)) for g in grad])
     n_par = flat_g.size
-    out = dict(segments=n_segments, duration=duration, solver=solver, steps=int(steps),
-               max_steps=cap, parameters=n_par, loss=float(val),
+    out = dict(segments=n_segments, duration=duration, solver=solver, loop=loop,
+               steps=int(steps), step=dt, max_steps=cap, parameters=n_par, loss=float(val),
                forward_wall=fwd_wall, gradient_wall=grad_wall, ratio=grad_wall / fwd_wall,
                forward_first_call=first_fwd, gradient_first_call=first_grad,
                gradient_compile_estimate=first_grad - grad_wall,
