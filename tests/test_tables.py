@@ -134,6 +134,32 @@ def test_gradient_values_matches_finite_differences(generic, dnv):
         np.testing.assert_allclose(grad, fd, rtol=FD_RTOL, atol=FD_ATOL * np.max(np.abs(fd)))
 
 
+def test_gradient_at_a_plateau_is_one_sided():
+    """Where two neighbouring values are equal (a zero secant: plateaus, flat start tables)
+    the Fritsch-Carlson slopes have a kink in the values: reverse mode returns one of the
+    two one-sided derivatives, which differ, and central differences average them. Away
+    from it the gradient is the derivative (checked against both sides)."""
+    grid = jnp.asarray([1e4, 1e5, 1e6, 1e7])
+    table = CoefficientTable(("reynolds",), (grid,), jnp.asarray([1.0, 1.0, 0.8, 0.5]),
+                             "test", "drag_normal")
+    re = jnp.asarray([2e4, 3e5, 2e6])
+    loss = jax.jit(lambda v: jnp.sum(eqx.tree_at(lambda t: t.values, table, v)(re) ** 2))
+    values = np.asarray(table.values)
+    grad = np.asarray(jax.grad(loss)(table.values))
+    h = 1e-7
+    for i in range(values.size):
+        e = np.zeros_like(values)
+        e[i] = h
+        up = float(loss(jnp.asarray(values + e)) - loss(jnp.asarray(values))) / h
+        down = float(loss(jnp.asarray(values)) - loss(jnp.asarray(values - e))) / h
+        side = min(abs(grad[i] - up), abs(grad[i] - down))
+        assert side < 1e-6 * abs(grad[i]), (i, grad[i], up, down)
+        if i in (0, 1):  # the two ends of the zero secant: a kink
+            assert abs(up - down) > 0.1 * abs(grad[i])
+        else:
+            assert abs(up - down) < 1e-6 * abs(grad[i])
+
+
 def test_gradient_query_matches_finite_differences(generic, dnv):
     for table in (generic, dnv):
         grad = jax.jit(jax.vmap(jax.grad(lambda r, t=table: t(r))))
