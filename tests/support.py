@@ -1,10 +1,15 @@
-"""Helpers for the tests: build models and statics from config text."""
+"""Helpers for the tests: build models and statics from config text, and the
+top-tension loss and central-difference check shared by the gradient tests."""
 
+import equinox as eqx
+import jax
 import jax.numpy as jnp
+import pytest
 
 from vivjax.build import build_model, initial_positions
 from vivjax.config import parse_config
 from vivjax.pipeline import run_statics
+from vivjax.results import dynamic_results
 
 
 def model_from(text: str):
@@ -20,3 +25,31 @@ def statics_from(text: str):
 def straight(text: str):
     cfg = parse_config(text)
     return jnp.asarray(initial_positions(cfg))
+
+
+def with_cd_cm(model, p):
+    """The model with constant CD = p[0] and CM = p[1]."""
+    return eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
+                                  m.hydrodynamics.added_mass_normal.value), model, (p[0], p[1]))
+
+
+def mean_top_tension(model, ts, ys):
+    """Mean magnitude of the top support force (N) over the saved states ``ys`` at ``ts``."""
+    res = jax.vmap(dynamic_results, in_axes=(None, 0, 0, 0, 0))(
+        model, ts, ys.position, ys.velocity, ys.lift)
+    return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
+
+
+def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5):
+    """Reverse-mode gradient of ``loss`` at ``p`` against central differences with a
+    relative step ``step``, entry by entry; every entry must be non-zero. Returns it."""
+    grad = eqx.filter_jit(jax.grad(loss))(p)
+    f = eqx.filter_jit(loss)
+    for i in range(p.shape[0]):
+        h = step * float(p[i])
+        e = jnp.zeros_like(p).at[i].set(h)
+        fd = (f(p + e) - f(p - e)) / (2 * h)
+        print(f"parameter {i}: reverse {float(grad[i]):.8g}, central differences {float(fd):.8g}")
+        assert float(grad[i]) == pytest.approx(float(fd), rel=rel), i
+    assert float(jnp.min(jnp.abs(grad))) > 0
+    return grad

@@ -10,13 +10,18 @@ import pytest
 
 from vivjax.fixed_step import integrate_fixed_step
 from vivjax.imex import default_time_step
-from vivjax.results import dynamic_results
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
 from vivjax.verlet import stable_time_step
 
 from cases import forced_riser
-from support import model_from, straight
+from support import (
+    assert_gradient_matches_central_differences,
+    mean_top_tension,
+    model_from,
+    straight,
+    with_cd_cm,
+)
 
 WAKE = """
 [hydrodynamics.lift_model]
@@ -82,23 +87,10 @@ def test_gradient_with_steps_on_the_outputs_matches_finite_differences(riser):
     ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
 
     def loss(p):
-        m = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
-                                   m.hydrodynamics.added_mass_normal.value), model, (p[0], p[1]))
-        ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet")
-        res = jax.vmap(dynamic_results, in_axes=(None, 0, 0, 0, 0))(
-            m, ts, ys.position, ys.velocity, ys.lift)
-        return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
+        m = with_cd_cm(model, p)
+        return mean_top_tension(m, ts, integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet"))
 
-    p = jnp.asarray([1.1, 0.9])
-    grad = eqx.filter_jit(jax.grad(loss))(p)
-    f = eqx.filter_jit(loss)
-    for i in range(2):
-        h = 1e-5 * float(p[i])
-        e = jnp.zeros(2).at[i].set(h)
-        fd = (f(p + e) - f(p - e)) / (2 * h)
-        print(f"parameter {i}: reverse {float(grad[i]):.8g}, central differences {float(fd):.8g}")
-        assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6), i
-    assert float(jnp.min(jnp.abs(grad))) > 0
+    assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]))
 
 
 def test_vmapped_batch_equals_single_runs(riser_no_wake):

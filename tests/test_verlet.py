@@ -9,14 +9,19 @@ import numpy as np
 import pytest
 
 from vivjax.dynamics import mechanical_energy
-from vivjax.results import dynamic_results
 from vivjax.simulate import initial_state, simulate, solve_dynamics
 from vivjax.statics import solve_statics
 from vivjax.structure import strain_energy
 from vivjax.verlet import highest_frequency_bound, stable_time_step
 
 from cases import forced_riser, pendulum_beam
-from support import model_from, straight
+from support import (
+    assert_gradient_matches_central_differences,
+    mean_top_tension,
+    model_from,
+    straight,
+    with_cd_cm,
+)
 
 WAKE = """
 [hydrodynamics.lift_model]
@@ -124,25 +129,14 @@ def test_second_order_with_drag_and_wake_state(forced_wake):
 
 def test_gradient_matches_finite_differences(forced_wake):
     model, y0 = forced_wake
+    ts = jnp.linspace(0.1, 3.0, 30)
 
     def loss(p):
-        m = eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal.value,
-                                   m.hydrodynamics.added_mass_normal.value), model, (p[0], p[1]))
-        ts = jnp.linspace(0.1, 3.0, 30)
+        m = with_cd_cm(model, p)
         ys = solve_dynamics(m, y0, 0.0, 3.0, ts, solver="verlet", max_steps=5_000).ys
-        res = jax.vmap(dynamic_results, in_axes=(None, 0, 0, 0, 0))(
-            m, ts, ys.position, ys.velocity, ys.lift)
-        return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
+        return mean_top_tension(m, ts, ys)
 
-    p = jnp.asarray([1.1, 0.9])
-    grad = eqx.filter_jit(jax.grad(loss))(p)
-    f = eqx.filter_jit(loss)
-    for i in range(2):
-        h = 1e-5 * float(p[i])
-        e = jnp.zeros(2).at[i].set(h)
-        fd = (f(p + e) - f(p - e)) / (2 * h)
-        assert float(grad[i]) == pytest.approx(float(fd), rel=1e-6), i
-    assert float(jnp.min(jnp.abs(grad))) > 0
+    assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]))
 
 
 def test_simulate_lines_steps_up_with_outputs(forced_wake):
