@@ -34,9 +34,10 @@ from .verlet import VelocityVerlet
 FIXED_STEP_SOLVERS = {"verlet": VelocityVerlet, "imex": IMEXNewmark}
 
 
-def _term():
-    # the same barriers as vivjax.simulate.solve_dynamics: the right-hand side runs as one
-    # block, not fused into (and duplicated across) the update kernels
+def rhs_term() -> diffrax.ODETerm:
+    """The right-hand side as a diffrax term, behind optimization barriers: it runs as one
+    block, not fused into (and duplicated across) the solver's update kernels (measured
+    4-5x on the seed riser's right-hand side, experiments/bench/profile_rhs.py)."""
     barrier = jax.lax.optimization_barrier
     return diffrax.ODETerm(lambda t, y, m: barrier(rhs(t, barrier(y), m)))
 
@@ -63,7 +64,7 @@ def integrate_fixed_step(
     if int(n_outputs) < 1 or int(steps_per_output) < 1:
         raise ValueError(f"n_outputs = {n_outputs} and steps_per_output = "
                          f"{steps_per_output} must be at least 1")
-    term, method = _term(), FIXED_STEP_SOLVERS[solver]()
+    term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
     t0 = jnp.asarray(t0, dtype=float)
     dt = jnp.asarray(dt, dtype=float)
     rates0 = method.init(term, t0, t0 + dt, y0, model)

@@ -25,14 +25,14 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from ._precision import require_x64
-from .dynamics import State, rhs
-from .fixed_step import integrate_fixed_step
+from .dynamics import State
+from .fixed_step import FIXED_STEP_SOLVERS, integrate_fixed_step, rhs_term
 from .imex import IMEXNewmark
 from .imex import default_time_step as imex_time_step
 from .model import Model
 from .verlet import VelocityVerlet, stable_time_step
 
-CONSTANT_STEP_SOLVERS = ("verlet", "imex")
+CONSTANT_STEP_SOLVERS = tuple(FIXED_STEP_SOLVERS)  # ("verlet", "imex")
 
 SOLVERS = {
     "verlet": VelocityVerlet,
@@ -94,10 +94,7 @@ def solve_dynamics(
     with ``dt0`` gives a constant step ``dt0``. ``verlet`` and ``imex`` always run at a
     constant step: ``dt0``, by default :func:`vivjax.verlet.stable_time_step` and
     :func:`vivjax.imex.default_time_step` (rtol and atol unused)."""
-    # barriers stop XLA from fusing work across the Runge-Kutta stages (measured 4-5x on
-    # the seed riser's right-hand side, experiments/bench/profile_rhs.py)
-    barrier = jax.lax.optimization_barrier
-    term = diffrax.ODETerm(lambda t, y, m: barrier(rhs(t, barrier(y), m)))
+    term = rhs_term()
     if solver not in SOLVERS:
         raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
     if solver in CONSTANT_STEP_SOLVERS:
