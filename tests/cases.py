@@ -87,6 +87,13 @@ position = [13.0, 0.0, -10.0]
 """
 
 
+# the wake-oscillator lift model, appended to a case
+WAKE = """
+[hydrodynamics.lift_model]
+model = "wake_oscillator"
+"""
+
+
 def forced_riser():
     """A short vertical riser in a current with a surging top: drag, added mass and
     bending all matter for the top tension."""

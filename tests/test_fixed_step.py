@@ -14,7 +14,7 @@ from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
 from vivjax.verlet import stable_time_step
 
-from cases import forced_riser
+from cases import WAKE, forced_riser
 from support import (
     assert_gradient_matches_central_differences,
     mean_top_tension,
@@ -22,11 +22,6 @@ from support import (
     straight,
     with_cd_cm,
 )
-
-WAKE = """
-[hydrodynamics.lift_model]
-model = "wake_oscillator"
-"""
 
 OUTPUT = 0.1  # s
 N_OUT = 20

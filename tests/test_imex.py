@@ -20,13 +20,8 @@ from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
 from vivjax.verlet import stable_time_step
 
-from cases import forced_riser, pendulum_beam
+from cases import WAKE, forced_riser, pendulum_beam
 from support import model_from, straight
-
-WAKE = """
-[hydrodynamics.lift_model]
-model = "wake_oscillator"
-"""
 
 
 def _imex(model, y0, dt, t1, ts, max_steps=100_000):

@@ -14,7 +14,7 @@ from vivjax.statics import solve_statics
 from vivjax.structure import strain_energy
 from vivjax.verlet import highest_frequency_bound, stable_time_step
 
-from cases import forced_riser, pendulum_beam
+from cases import WAKE, forced_riser, pendulum_beam
 from support import (
     assert_gradient_matches_central_differences,
     mean_top_tension,
@@ -22,11 +22,6 @@ from support import (
     straight,
     with_cd_cm,
 )
-
-WAKE = """
-[hydrodynamics.lift_model]
-model = "wake_oscillator"
-"""
 
 
 @eqx.filter_jit
