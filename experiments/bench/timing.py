@@ -1,9 +1,10 @@
 """Wall-time benchmarks of vivjax against MoorDyn on the benchmark riser (see common.py).
 
 Every number is the best of ``repeats`` runs after compilation, timed to the result
-(``jax.block_until_ready``). vivjax integrates with diffrax: velocity Verlet at its default
-constant step (``solver="verlet"``, 0.9 of the stability limit, rounded to fit the output
-interval) unless ``solver`` says otherwise (Dopri5 with the PID controller for contrast);
+(``jax.block_until_ready``). vivjax: velocity Verlet at its default constant step
+(``solver="verlet"``, 0.9 of the stability limit, rounded to fit the output interval) or
+IMEX, both through the lean loop ``vivjax.fixed_step`` that ``simulate`` uses
+(``loop="diffrax"`` for diffrax's loop instead), or Dopri5 with the PID controller;
 MoorDyn with its own RK4 at dtM = l0 sqrt(m / EA) (12.9 ms at 50 segments, about 0.7 of its
 RK4 stability limit; RK2 is unstable at any step on this undamped line), one ``Step`` call
 from Python per dtM carrying the prescribed fairlead motion (``moordyn_coupled``), and once
@@ -57,12 +58,6 @@ def static_start(n_segments, **kw):
 
 
 EVALS_PER_STEP = {"verlet": 1, "imex": 1, "dopri5": 6, "tsit5": 6, "bosh3": 3, "heun": 2}
-
-
-def verlet_step(model, output_interval):
-    """Verlet's default step, rounded down to fit the output interval (as simulate does)."""
-    dt = float(stable_time_step(model))
-    return output_interval / np.ceil(output_interval / dt * (1 - 1e-12))
 
 
 def fixed_step(model, y0, solver, output_interval):

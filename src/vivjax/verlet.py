@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 
 from .dynamics import State
+from .hydro import to_nodes
 from .model import Model
 from .structure import joint_stiffness
 
@@ -88,15 +89,11 @@ def frequency_bound(model: Model, segment_stiffness):
     :func:`highest_frequency_bound`); structure and contents mass only."""
     sec, fl = model.section, model.fluid
     l0 = sec.length
-    zero = jnp.zeros(1, dtype=l0.dtype)
-
-    def to_nodes(x):
-        return jnp.concatenate([x, zero]) + jnp.concatenate([zero, x])
-
-    mass = 0.5 * to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * l0)
-    k_node = 2.0 * to_nodes(segment_stiffness)
+    mass = to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * l0)
+    # 2 (k_left + k_right): to_nodes halves, so 4 x
+    k_node = 4.0 * to_nodes(segment_stiffness)
     k_bend = 16.0 * jnp.max(joint_stiffness(model), initial=0.0) / jnp.min(l0) ** 2
-    k_sea = model.environment.seabed.stiffness * 0.5 * to_nodes(l0)
+    k_sea = model.environment.seabed.stiffness * to_nodes(l0)
     k_sup = jnp.max(model.boundary.support_stiffness, axis=-1)
     return jnp.sqrt(jnp.max((k_node + k_bend + k_sea + k_sup) / mass))
 
