@@ -49,7 +49,7 @@ def test_weightless_riser_stays_at_rest():
     ls = y0.lift
     f, mass, _ = node_forces(model, 0.0, r, jnp.zeros_like(r), ls)
     assert jnp.all(f == 0)
-    assert jnp.all(jnp.isfinite(mass))
+    assert jnp.all(jnp.isfinite(mass.dense()))
 
     def loss(m, rr):
         ff, _, _ = node_forces(m, 0.0, rr, jnp.zeros_like(rr), ls)

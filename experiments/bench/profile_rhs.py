@@ -20,7 +20,7 @@ from vivjax.dynamics import (
     rhs,
 )
 from vivjax.hydro import segment_flow
-from vivjax.linalg3 import solve3
+from vivjax.node_mass import NodeMass
 from vivjax.simulate import initial_state
 from vivjax.statics import solve_statics
 from vivjax.structure import damping_forces, elastic_forces, pressure_forces
@@ -46,6 +46,14 @@ def _timed(fn, model, r, v, evals=1000, repeats=3):
     return best / evals * 1e6
 
 
+def _mass(r):
+    """A node mass of the riser's shape with inputs that change every iteration."""
+    t = r[1:] - r[:-1]
+    t = t / jnp.linalg.norm(t, axis=-1, keepdims=True)
+    b = 1.0 + r[1:, 2] * 1e-6
+    return NodeMass(scalar=3.0 + r[:, 0] * 1e-6, coefficient=b, tangent=t)
+
+
 def profile(n_segments=50):
     cfg, model, settings, r0 = vivjax_model(n_segments=n_segments)
     r = jnp.asarray(solve_statics(model, r0).position)
@@ -62,7 +70,7 @@ def profile(n_segments=50):
         "internal_forces (all)": lambda m, t, r, v: internal_forces(m, r, v),
         "segment_flow": lambda m, t, r, v: segment_flow(m, t, r, v)[0].normal_velocity,
         "external_forces": lambda m, t, r, v: external_forces(m, t, r, v, lift)[:2],
-        "solve3": lambda m, t, r, v: solve3(jnp.eye(3)[None] * (1.0 + r[:, :1, None]), v),
+        "node mass solve": lambda m, t, r, v: _mass(r).solve(v),
         "accelerations": lambda m, t, r, v: accelerations(m, t, r, v, lift)[0],
         "rhs (total)": lambda m, t, r, v: rhs(t, eqx.tree_at(lambda s: (s.position, s.velocity),
                                                              y, (r, v)), m).velocity,

@@ -11,11 +11,11 @@ effective tension, gravity and buoyancy, Morison drag and Froude-Krylov
 (:mod:`vivjax.hydro`), lift (:mod:`vivjax.lift`), internal flow
 (:mod:`vivjax.internal_flow`), seabed contact, elastic supports and point loads.
 
-Prescribed degrees of freedom (``boundary.fixed``) take their position, velocity and
-acceleration from the anchor and the end motions; their rows of M are replaced by
-identity rows and their forces by the prescribed acceleration, so one 3x3 solve per node
-gives the free accelerations (M_ff a_f = F_f - M_fc a_c) and the prescribed ones together.
-The support reaction on a prescribed degree of freedom is (M a - F) on its row.
+Prescribed nodes (``boundary.fixed``, all three axes of a node) take their position,
+velocity and acceleration from the anchor and the end motions; the free nodes'
+accelerations are M_i^-1 F_i, one closed-form solve per node
+(:class:`vivjax.node_mass.NodeMass`; the nodes are not coupled through M). The support
+reaction on a prescribed node is M a - F.
 """
 
 from __future__ import annotations
@@ -25,10 +25,10 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .hydro import added_mass, morison_forces, segment_flow, to_nodes
+from .hydro import added_mass_coefficient, morison_forces, segment_flow, to_nodes
 from .internal_flow import internal_flow_forces
-from .linalg3 import solve3
 from .model import Model
+from .node_mass import NodeMass
 from .structure import damping_forces, elastic_forces, pressure_forces, strain_energy
 
 
@@ -104,15 +104,20 @@ def support_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
 
 def external_forces(model: Model, t, r, v, lift_state):
     """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
-    point loads. Returns (node forces, node mass matrices, segment flow)."""
+    point loads. Returns (node forces, node masses (:class:`vivjax.node_mass.NodeMass`),
+    segment flow)."""
     flow, extras = segment_flow(model, t, r, v)
     seg = gravity_buoyancy(model, extras["wet"]) + morison_forces(model, flow, extras)
     seg = seg + model.lift_model.force(lift_state, flow)
     forces = to_nodes(seg) + model.boundary.point_loads
     sec, fl = model.section, model.fluid
-    mass = to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * sec.length)
-    mass_matrix = mass[:, None, None] * jnp.eye(3) + to_nodes(added_mass(model, flow, extras))
-    return forces, mass_matrix, flow
+    added = added_mass_coefficient(model, extras)
+    mass = NodeMass(
+        scalar=to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * sec.length + added),
+        coefficient=0.5 * added,
+        tangent=flow.tangent,
+    )
+    return forces, mass, flow
 
 
 def internal_forces(model: Model, r, v, at_rest: bool = False):
@@ -135,7 +140,8 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
 
 
 def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False):
-    """Total node forces (nodes, 3), mass matrices (nodes, 3, 3) and the segment flow."""
+    """Total node forces (nodes, 3), node masses (:class:`vivjax.node_mass.NodeMass`) and
+    the segment flow."""
     ext, mass_matrix, flow = external_forces(model, t, r, v, lift_state)
     return load_factor * ext + internal_forces(model, r, v, at_rest), mass_matrix, flow
 
@@ -145,17 +151,14 @@ def accelerations(model: Model, t, r, v, lift_state, prescribed=None):
 
     ``prescribed`` is the output of :func:`prescribed_motion` at t, if already computed.
     """
-    forces, mass_matrix, flow = node_forces(model, t, r, v, lift_state)
+    forces, mass, flow = node_forces(model, t, r, v, lift_state)
     _, _, ap = prescribed_motion(model, t) if prescribed is None else prescribed
-    fixed = model.boundary.fixed
-    m_mod = jnp.where(fixed[:, :, None], jnp.eye(3)[None], mass_matrix)
-    f_mod = jnp.where(fixed, ap, forces)
-    return solve3(m_mod, f_mod), forces, mass_matrix, flow
+    return jnp.where(model.boundary.fixed, ap, mass.solve(forces)), forces, mass, flow
 
 
-def reactions(model: Model, acc, forces, mass_matrix) -> Float[Array, "nodes 3"]:
+def reactions(model: Model, acc, forces, mass: NodeMass) -> Float[Array, "nodes 3"]:
     """Force each support exerts on the riser on its prescribed DOFs (N), zero elsewhere."""
-    inertia = jnp.einsum("nij,nj->ni", mass_matrix, acc)
+    inertia = mass.matvec(acc)
     return jnp.where(model.boundary.fixed, inertia - forces, 0.0)
 
 
@@ -177,8 +180,8 @@ def mechanical_energy(model: Model, r, v) -> Float[Array, ""]:
     """Kinetic + strain + gravitational + support-spring energy (J): the conserved quantity
     of a riser in air without damping, fluid or point loads."""
     lift_state = model.lift_model.initial_state(model.n_segments)
-    _, mass_matrix, _ = external_forces(model, 0.0, r, v, lift_state)
-    kinetic = 0.5 * jnp.sum(jnp.einsum("ni,nij,nj->n", v, mass_matrix, v))
+    _, node_mass, _ = external_forces(model, 0.0, r, v, lift_state)
+    kinetic = 0.5 * jnp.sum(v * node_mass.matvec(v))
     sec, fl, env, bnd = model.section, model.fluid, model.environment, model.boundary
     mass = to_nodes((sec.mass_per_length + fl.density * sec.inner_area) * sec.length)
     potential = env.gravity * jnp.sum(mass * r[:, 2])

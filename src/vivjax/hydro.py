@@ -138,11 +138,17 @@ def morison_forces(model: Model, flow: SegmentFlow, extras) -> Float[Array, "seg
     return drag_n + drag_t + fk
 
 
-def added_mass(model: Model, flow: SegmentFlow, extras) -> Float[Array, "segments 3 3"]:
-    """Added-mass matrix per segment: rho CM A_o l0 f (I - t t^T) (kg)."""
+def added_mass_coefficient(model: Model, extras) -> Float[Array, " segments"]:
+    """Normal added mass per segment: ma = rho CM A_o l0 f (kg); the matrix is
+    ma (I - t t^T)."""
     sec = model.section
     ma = model.environment.water_density * extras["added_mass_normal"] * sec.outer_area
-    ma = ma * sec.length * extras["wet"]
+    return ma * sec.length * extras["wet"]
+
+
+def added_mass(model: Model, flow: SegmentFlow, extras) -> Float[Array, "segments 3 3"]:
+    """Added-mass matrix per segment: rho CM A_o l0 f (I - t t^T) (kg)."""
+    ma = added_mass_coefficient(model, extras)
     t = flow.tangent
     proj = jnp.eye(3) - t[:, :, None] * t[:, None, :]
     return ma[:, None, None] * proj

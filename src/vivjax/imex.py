@@ -51,7 +51,7 @@ Properties. On a linear axial spring alone this is the trapezoidal rule: uncondi
 stable, no amplitude error (unresolved axial modes keep their amplitude and get a phase
 error). On the rest it is velocity Verlet, so the step is bounded by the transverse
 dynamics (string and bending stencils, seabed, supports), see :func:`default_time_step`.
-Second order for smooth solutions. Cost per step: one force evaluation, two batched 3x3
+Second order for smooth solutions. Cost per step: one force evaluation, two node mass
 solves for the coefficients and one for a^ax, and a tridiagonal solve.
 
 Not handled: tension-only sections (the tension is not smooth at slack; rejected with a
@@ -73,8 +73,8 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .dynamics import State, accelerations, apply_constraints, prescribed_motion, rhs
-from .linalg3 import solve3
 from .model import Model
+from .node_mass import NodeMass
 from .structure import axial_pair_forces, pressure_tension, segment_geometry
 from .verlet import frequency_bound
 
@@ -88,7 +88,7 @@ class _Rates(eqx.Module):
     acceleration: Float[Array, "nodes 3"]
     axial: Float[Array, "nodes 3"]
     lift: Float[Array, "segments n"]
-    mass: Float[Array, "nodes 3 3"]
+    mass: NodeMass
     tangent: Float[Array, "segments 3"]
 
 
@@ -110,30 +110,28 @@ def axial_tension(model: Model, r, v):
     return tension, t
 
 
-def _free_solve(fixed, mass, x):
-    """G x: M^-1 on the free DOFs, zero on the prescribed ones (mass has identity rows
-    there, as in :func:`vivjax.dynamics.accelerations`)."""
-    return solve3(mass, jnp.where(fixed, 0.0, x))
+def _free_solve(fixed, mass: NodeMass, x):
+    """G x: M^-1 x on the free nodes, zero on the prescribed ones."""
+    return jnp.where(fixed, 0.0, mass.solve(x))
 
 
 def _evaluate(model: Model, t, r, v, w) -> _Rates:
     prescribed = prescribed_motion(model, t)
     r, v = apply_constraints(model, t, r, v, prescribed)
-    acc, _, mass_matrix, flow = accelerations(model, t, r, v, w, prescribed)
+    acc, _, mass, flow = accelerations(model, t, r, v, w, prescribed)
     lift_rate = model.lift_model.state_rate(w, flow, 0.5 * (acc[1:] + acc[:-1]))
-    fixed = model.boundary.fixed
-    m_mod = jnp.where(fixed[:, :, None], jnp.eye(3)[None], mass_matrix)
     tension, tan = axial_tension(model, r, v)
-    axial = _free_solve(fixed, m_mod, axial_pair_forces(tension, tan))
+    axial = _free_solve(model.boundary.fixed, mass, axial_pair_forces(tension, tan))
     return _Rates(position=r, velocity=v, acceleration=acc, axial=axial, lift=lift_rate,
-                  mass=m_mod, tangent=tan)
+                  mass=mass, tangent=tan)
 
 
 def _tension_system(model: Model, rates: _Rates, alpha):
     """Tridiagonal (lower, diagonal, upper) of T - alpha S T with S = A G A^T."""
     fixed, m, t = model.boundary.fixed, rates.mass, rates.tangent
-    u = _free_solve(fixed[:-1], m[:-1], t)  # G_j t_j, nodes 0..N-1
-    w = _free_solve(fixed[1:], m[1:], t)  # G_{j+1} t_j, nodes 1..N
+    zero_row = jnp.zeros_like(t[:1])
+    u = _free_solve(fixed, m, jnp.concatenate([t, zero_row]))[:-1]  # G_j t_j, j = 0..N-1
+    w = _free_solve(fixed, m, jnp.concatenate([zero_row, t]))[1:]  # G_{j+1} t_j
     diag = 1.0 + alpha * (jnp.sum(t * u, axis=-1) + jnp.sum(t * w, axis=-1))
     zero = jnp.zeros(1, dtype=t.dtype)
     upper = jnp.concatenate([-alpha[:-1] * jnp.sum(t[:-1] * u[1:], axis=-1), zero])

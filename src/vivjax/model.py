@@ -14,7 +14,9 @@ clamped end adds a joint at that end against the clamp direction.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Bool, Float
 
 from .current import AbstractCurrent
@@ -74,7 +76,10 @@ class Boundary(eqx.Module):
     """Constraints and elastic supports.
 
     ``fixed[i, k]`` marks node i, axis k as prescribed: its position is
-    ``anchor[i, k]`` plus the end motion for the end nodes. Clamped ends add a rotational
+    ``anchor[i, k]`` plus the end motion for the end nodes. A node is prescribed in all
+    three axes or in none (``fixed[i]`` all equal): the node-wise mass solve
+    (:class:`vivjax.node_mass.NodeMass`) does not couple free and prescribed axes of one
+    node. Clamped ends add a rotational
     spring between the end segment and ``clamp_direction`` (the unit tangent leaving the
     end, pointing into the riser). Elastic supports are linear springs and dampers per axis
     from node i to the fixed point ``support_anchor[i]``.
@@ -92,6 +97,18 @@ class Boundary(eqx.Module):
     point_loads: Float[Array, "nodes 3"]
     bottom_clamped: bool = eqx.field(static=True, default=False)
     top_clamped: bool = eqx.field(static=True, default=False)
+
+    def __check_init__(self):
+        try:
+            fixed = np.asarray(self.fixed)
+        except (TypeError, jax.errors.TracerArrayConversionError):
+            return  # traced (built under a transform): checked where it was concrete
+        if fixed.ndim == 2 and not (fixed.all(axis=1) | ~fixed.any(axis=1)).all():
+            rows = np.flatnonzero(fixed.any(axis=1) & ~fixed.all(axis=1)).tolist()
+            raise ValueError(
+                f"Boundary.fixed: nodes {rows} are prescribed in some axes only; a node is "
+                "prescribed in all three axes or in none (use an elastic support with a "
+                "large stiffness on one axis instead)")
 
 
 class Seabed(eqx.Module):

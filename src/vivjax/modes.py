@@ -47,7 +47,7 @@ def _stiffness_mass(model, r, free):
     k = -jax.jacfwd(residual)(r.reshape(-1)[free])
     _, mass, _ = external_forces(model, 0.0, r, zero, lift_state)
     n = r.shape[0]
-    blocks = jnp.einsum("nm,nab->namb", jnp.eye(n), mass).reshape(3 * n, 3 * n)
+    blocks = jnp.einsum("nm,nab->namb", jnp.eye(n), mass.dense()).reshape(3 * n, 3 * n)
     return k, blocks[free][:, free]
 
 
