@@ -64,8 +64,8 @@ def test_solve_with_parallel_tangents():
     t = jnp.tile(jnp.array([[0.0, 0.6, 0.8]]), (nodes - 1, 1))
     b = jnp.full(nodes - 1, 40.0)
     m = jnp.full(nodes, 1e-3)
-    mass = NodeMass(scalar=m + jnp.concatenate([jnp.zeros(1), b]) + jnp.concatenate([b, jnp.zeros(1)]),
-                    coefficient=b, tangent=t)
+    a = m + jnp.concatenate([jnp.zeros(1), b]) + jnp.concatenate([b, jnp.zeros(1)])
+    mass = NodeMass(scalar=a, coefficient=b, tangent=t)
     f = jnp.arange(3.0 * nodes).reshape(nodes, 3)
     x = mass.solve(f)
     # along t the mass is m_i alone, across it m_i + the added mass
