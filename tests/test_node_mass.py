@@ -83,3 +83,27 @@ def test_partly_prescribed_node_is_rejected():
         Boundary(fixed=jnp.asarray(fixed), anchor=z, bottom_motion=None, top_motion=None,
                  bottom_clamp_direction=jnp.zeros(3), top_clamp_direction=jnp.zeros(3),
                  support_stiffness=z, support_damping=z, support_anchor=z, point_loads=z)
+
+
+def test_solve_derivatives_match_finite_differences():
+    """The hand-written JVP (dx = M^-1 (df - dM x)) against central differences of the
+    solve in every input, in forward and reverse mode."""
+    mass = _random_mass(jax.random.PRNGKey(3), zero_ends=True)
+    f = jax.random.normal(jax.random.PRNGKey(4), mass.scalar.shape + (3,))
+    w = jax.random.normal(jax.random.PRNGKey(5), f.shape)
+
+    def loss(a, b, t, f):
+        return jnp.sum(w * NodeMass(scalar=a, coefficient=b, tangent=t).solve(f))
+
+    args = (mass.scalar, mass.coefficient, mass.tangent, f)
+    grads = jax.grad(loss, argnums=(0, 1, 2, 3))(*args)
+    keys = jax.random.split(jax.random.PRNGKey(6), 4)
+    dirs = [jax.random.normal(k, x.shape) for k, x in zip(keys, args, strict=True)]
+    h = 1e-6
+    plus = [x + h * d for x, d in zip(args, dirs, strict=True)]
+    minus = [x - h * d for x, d in zip(args, dirs, strict=True)]
+    fd = (loss(*plus) - loss(*minus)) / (2 * h)
+    reverse = sum(jnp.sum(g * d) for g, d in zip(grads, dirs, strict=True))
+    forward = jax.jvp(loss, args, tuple(dirs))[1]
+    np.testing.assert_allclose(reverse, fd, rtol=1e-7)
+    np.testing.assert_allclose(forward, fd, rtol=1e-7)

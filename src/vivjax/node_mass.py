@@ -21,6 +21,7 @@ a m_i > 0 for unit tangents, so the solve is defined wherever the node has mass.
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
@@ -39,6 +40,47 @@ def _dot(a, b):
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
+def _sides(b, t):
+    """Coefficient and tangent of the segments left (1) and right (2) of each node."""
+    return _left(b), _left(t), _right(b), _right(t)
+
+
+def _woodbury(a, b, t, f):
+    b1, t1, b2, t2 = _sides(b, t)
+    g11, g22, c = _dot(t1, t1), _dot(t2, t2), _dot(t1, t2)
+    p1, p2 = b1 * _dot(t1, f), b2 * _dot(t2, f)
+    d1, d2 = a - b1 * g11, a - b2 * g22
+    det = d1 * d2 - b1 * b2 * c * c
+    q1 = (d2 * p1 + b1 * c * p2) / det
+    q2 = (b2 * c * p1 + d1 * p2) / det
+    return (f + q1[:, None] * t1 + q2[:, None] * t2) / a[:, None]
+
+
+@jax.custom_jvp
+def _solve(a, b, t, f):
+    """x = M^-1 f with its derivative written as dx = M^-1 (df - dM x): the reverse pass
+    is then one more solve and a few dot products instead of the transpose of every
+    operation of the Woodbury formula. Measured at 50 segments (2-core Xeon): forward plus
+    reverse of the solve 20 -> 3 us, the table gradient of docs/benchmarks.md 6.0 -> 5.4
+    forward times."""
+    return _woodbury(a, b, t, f)
+
+
+@_solve.defjvp
+def _solve_jvp(primals, tangents):
+    a, b, t, f = primals
+    da, db, dt, df = tangents
+    x = _woodbury(a, b, t, f)
+    b1, t1, b2, t2 = _sides(b, t)
+    db1, dt1, db2, dt2 = _sides(db, dt)
+    # dM x with M = a I - sum_k b_k t_k t_k^T
+    dmx = da[:, None] * x
+    for bk, tk, dbk, dtk in ((b1, t1, db1, dt1), (b2, t2, db2, dt2)):
+        tx = _dot(tk, x)
+        dmx = dmx - (dbk * tx + bk * _dot(dtk, x))[:, None] * tk - (bk * tx)[:, None] * dtk
+    return x, _woodbury(a, b, t, df - dmx)
+
+
 class NodeMass(eqx.Module):
     """M_i = a_i I - b_{i-1} t_{i-1} t_{i-1}^T - b_i t_i t_i^T (kg), see the module
     docstring. ``scalar`` a (nodes,), ``coefficient`` b (segments,), ``tangent`` t
@@ -55,15 +97,7 @@ class NodeMass(eqx.Module):
 
     def solve(self, f: Float[Array, "nodes 3"]) -> Float[Array, "nodes 3"]:
         """M^-1 f per node (Woodbury, see the module docstring)."""
-        a = self.scalar
-        b1, t1, b2, t2 = self._parts()
-        g11, g22, c = _dot(t1, t1), _dot(t2, t2), _dot(t1, t2)
-        p1, p2 = b1 * _dot(t1, f), b2 * _dot(t2, f)
-        d1, d2 = a - b1 * g11, a - b2 * g22
-        det = d1 * d2 - b1 * b2 * c * c
-        q1 = (d2 * p1 + b1 * c * p2) / det
-        q2 = (b2 * c * p1 + d1 * p2) / det
-        return (f + q1[:, None] * t1 + q2[:, None] * t2) / a[:, None]
+        return _solve(self.scalar, self.coefficient, self.tangent, f)
 
     def matvec(self, x: Float[Array, "nodes 3"]) -> Float[Array, "nodes 3"]:
         """M x per node."""
