@@ -102,3 +102,13 @@ def test_config_reference_is_current():
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "config.md").read_text()
     assert doc.endswith(schema_markdown()), "regenerate docs/config.md from schema_markdown()"
+
+
+def test_cli_xla_flags_keep_the_users_own():
+    from vivjax.cli import xla_flags
+
+    assert xla_flags("") == "--xla_cpu_experimental_ynn_fusion_type="
+    assert (xla_flags("--xla_force_host_platform_device_count=2")
+            == "--xla_force_host_platform_device_count=2 --xla_cpu_experimental_ynn_fusion_type=")
+    own = "--xla_cpu_experimental_ynn_fusion_type=default"
+    assert xla_flags(own) == own

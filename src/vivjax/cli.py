@@ -61,7 +61,27 @@ def _enable_compilation_cache(jax) -> None:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
+#: XLA CPU flags the CLI sets unless XLA_FLAGS already names them. YNNPACK fusions
+#: (XLA's experimental CPU fusion path, on by default in jaxlib 0.10) run the riser's
+#: small element-wise kernels slower than XLA's own emitters; turning them off made the
+#: IMEX batch of 64 1.3x and the single case 1.4x faster on the benchmark riser
+#: (docs/benchmarks.md, "XLA flags").
+XLA_CPU_FLAGS = {"--xla_cpu_experimental_ynn_fusion_type": ""}
+
+
+def xla_flags(current: str) -> str:
+    """``current`` (the XLA_FLAGS value) with :data:`XLA_CPU_FLAGS` appended where it does
+    not set them itself."""
+    given = {item.split("=", 1)[0] for item in current.split()}
+    extra = [f"{name}={value}" for name, value in XLA_CPU_FLAGS.items() if name not in given]
+    return " ".join([current.strip(), *extra]).strip()
+
+
 def main(argv=None) -> int:
+    import os
+
+    # before JAX creates its CPU client, which reads XLA_FLAGS once
+    os.environ["XLA_FLAGS"] = xla_flags(os.environ.get("XLA_FLAGS", ""))
     args = _parser().parse_args(argv)
     import jax
 
