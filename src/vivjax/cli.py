@@ -63,9 +63,9 @@ def _enable_compilation_cache(jax) -> None:
 
 #: XLA CPU flags the CLI sets unless XLA_FLAGS already names them. YNNPACK fusions
 #: (XLA's experimental CPU fusion path, on by default in jaxlib 0.10) run the riser's
-#: small element-wise kernels slower than XLA's own emitters; turning them off made the
-#: IMEX batch of 64 1.3x and the single case 1.4x faster on the benchmark riser
-#: (docs/benchmarks.md, "XLA flags").
+#: small element-wise kernels slower than XLA's own emitters; turning them off took the
+#: IMEX batch of 64 on the benchmark riser from 0.65 to 0.49 ms per case, single cases
+#: unchanged (docs/benchmarks.md, "XLA flags").
 XLA_CPU_FLAGS = {"--xla_cpu_experimental_ynn_fusion_type": ""}
 
 

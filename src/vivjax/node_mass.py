@@ -46,6 +46,7 @@ def _sides(b, t):
 
 
 def _woodbury(a, b, t, f):
+    """M^-1 f by the module docstring's formula (x = (f + q1 t1 + q2 t2) / a)."""
     b1, t1, b2, t2 = _sides(b, t)
     g11, g22, c = _dot(t1, t1), _dot(t2, t2), _dot(t1, t2)
     p1, p2 = b1 * _dot(t1, f), b2 * _dot(t2, f)
@@ -90,24 +91,19 @@ class NodeMass(eqx.Module):
     coefficient: Float[Array, " segments"]
     tangent: Float[Array, "segments 3"]
 
-    def _parts(self):
-        t1, t2 = _left(self.tangent), _right(self.tangent)
-        b1, b2 = _left(self.coefficient), _right(self.coefficient)
-        return b1, t1, b2, t2
-
     def solve(self, f: Float[Array, "nodes 3"]) -> Float[Array, "nodes 3"]:
         """M^-1 f per node (Woodbury, see the module docstring)."""
         return _solve(self.scalar, self.coefficient, self.tangent, f)
 
     def matvec(self, x: Float[Array, "nodes 3"]) -> Float[Array, "nodes 3"]:
         """M x per node."""
-        b1, t1, b2, t2 = self._parts()
+        b1, t1, b2, t2 = _sides(self.coefficient, self.tangent)
         return (self.scalar[:, None] * x - (b1 * _dot(t1, x))[:, None] * t1
                 - (b2 * _dot(t2, x))[:, None] * t2)
 
     def dense(self) -> Float[Array, "nodes 3 3"]:
         """The matrices themselves (nodes, 3, 3)."""
-        b1, t1, b2, t2 = self._parts()
+        b1, t1, b2, t2 = _sides(self.coefficient, self.tangent)
         outer = (b1[:, None, None] * t1[:, :, None] * t1[:, None, :]
                  + b2[:, None, None] * t2[:, :, None] * t2[:, None, :])
         return self.scalar[:, None, None] * jnp.eye(3) - outer
