@@ -107,8 +107,10 @@ def test_config_reference_is_current():
 def test_cli_xla_flags_keep_the_users_own():
     from vivjax.cli import xla_flags
 
-    assert xla_flags("") == "--xla_cpu_experimental_ynn_fusion_type="
-    assert (xla_flags("--xla_force_host_platform_device_count=2")
+    assert xla_flags("", "0.10.2") == "--xla_cpu_experimental_ynn_fusion_type="
+    assert (xla_flags("--xla_force_host_platform_device_count=2", "0.10.2")
             == "--xla_force_host_platform_device_count=2 --xla_cpu_experimental_ynn_fusion_type=")
     own = "--xla_cpu_experimental_ynn_fusion_type=default"
-    assert xla_flags(own) == own
+    assert xla_flags(own, "0.10.2") == own
+    # a jaxlib it was not measured on may not know the flag: leave XLA_FLAGS alone
+    assert xla_flags("", "0.11.0") == ""

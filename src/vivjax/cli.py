@@ -61,17 +61,21 @@ def _enable_compilation_cache(jax) -> None:
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
-#: XLA CPU flags the CLI sets unless XLA_FLAGS already names them. YNNPACK fusions
-#: (XLA's experimental CPU fusion path, on by default in jaxlib 0.10) run the riser's
-#: small element-wise kernels slower than XLA's own emitters; turning them off took the
-#: IMEX batch of 64 on the benchmark riser from 0.65 to 0.49 ms per case, single cases
-#: unchanged (docs/benchmarks.md, "XLA flags").
+#: XLA CPU flags the CLI sets unless XLA_FLAGS already names them, for the jaxlib
+#: releases they were measured on (XLA aborts on a flag it does not know, and these are
+#: experimental). YNNPACK fusions (XLA's experimental CPU fusion path, on by default in
+#: jaxlib 0.10) run the riser's small element-wise kernels slower than XLA's own
+#: emitters; turning them off took the IMEX batch of 64 on the benchmark riser from 0.65
+#: to 0.49 ms per case, single cases unchanged (docs/benchmarks.md, "XLA flags").
 XLA_CPU_FLAGS = {"--xla_cpu_experimental_ynn_fusion_type": ""}
+XLA_CPU_FLAGS_JAXLIB = ("0.10.",)
 
 
-def xla_flags(current: str) -> str:
+def xla_flags(current: str, jaxlib_version: str) -> str:
     """``current`` (the XLA_FLAGS value) with :data:`XLA_CPU_FLAGS` appended where it does
-    not set them itself."""
+    not set them itself, if ``jaxlib_version`` is one of :data:`XLA_CPU_FLAGS_JAXLIB`."""
+    if not jaxlib_version.startswith(XLA_CPU_FLAGS_JAXLIB):
+        return current
     given = {item.split("=", 1)[0] for item in current.split()}
     extra = [f"{name}={value}" for name, value in XLA_CPU_FLAGS.items() if name not in given]
     return " ".join([current.strip(), *extra]).strip()
@@ -79,9 +83,11 @@ def xla_flags(current: str) -> str:
 
 def main(argv=None) -> int:
     import os
+    from importlib import metadata
 
     # before JAX creates its CPU client, which reads XLA_FLAGS once
-    os.environ["XLA_FLAGS"] = xla_flags(os.environ.get("XLA_FLAGS", ""))
+    os.environ["XLA_FLAGS"] = xla_flags(os.environ.get("XLA_FLAGS", ""),
+                                        metadata.version("jaxlib"))
     args = _parser().parse_args(argv)
     import jax
 
