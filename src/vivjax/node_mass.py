@@ -62,8 +62,8 @@ def _solve(a, b, t, f):
     """x = M^-1 f with its derivative written as dx = M^-1 (df - dM x): the reverse pass
     is then one more solve and a few dot products instead of the transpose of every
     operation of the Woodbury formula. Measured at 50 segments (2-core Xeon): forward plus
-    reverse of the solve 20 -> 3 us, the table gradient of docs/benchmarks.md 6.0 -> 5.4
-    forward times."""
+    reverse of the solve 20 -> 3 us, the table gradient of docs/benchmarks.md 5.8-6.0 ->
+    5.4 forward times."""
     return _woodbury(a, b, t, f)
 
 
