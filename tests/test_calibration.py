@@ -187,7 +187,7 @@ def fitted_drag_check(problem, result):
     return re, np.asarray(table(jnp.asarray(re)))
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")  # shared with a slow test, which runs last
 def fixed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("fixed")
     runs = [{"name": f"u{u:.2f}", "tow_speed": u} for u in FIXED_SPEEDS]
@@ -196,6 +196,7 @@ def fixed(tmp_path_factory):
     return tmp, problem_from(tmp, "fixed", synth, FIXED_BODY)
 
 
+@pytest.mark.slow
 def test_fixed_campaign_fits_cd_table_across_drag_crisis(fixed):
     _, problem = fixed
     re = np.array([n["reynolds"] for n in problem.notes[0]])

@@ -65,7 +65,7 @@ iterations = 60
 """
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")  # shared with a slow test, which runs last
 def twin(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("flex")
     record = synthesize_record(SYNTH)
@@ -121,6 +121,7 @@ def test_measured_response_is_dominated_by_the_expected_mode(twin):
     assert note["modal_amplitude"][1] < 0.1 * note["modal_amplitude"].max()
 
 
+@pytest.mark.slow
 def test_free_vibration_cl_twin(twin):
     _, _, problem = twin
     assert problem.batches[0].settings.detach_warmup
@@ -130,6 +131,7 @@ def test_free_vibration_cl_twin(twin):
     assert result.loss_history[0] / result.loss_history[-1] >= 100.0
 
 
+@pytest.mark.slow
 def test_statistics_gradient_matches_finite_differences(twin):
     _, cfg, _ = twin
     # the full gradient (warm-up differentiated too) is the derivative of the loss that

@@ -74,7 +74,7 @@ iterations = 60
 """
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")  # shared with a slow test, which runs last
 def twin(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("wake")
     record = synthesize_record(SYNTH)
@@ -97,6 +97,7 @@ def test_record_is_locked_in(twin):
     np.testing.assert_allclose(freq, FN, rtol=0.03)
 
 
+@pytest.mark.slow
 def test_wake_cl0_twin(twin):
     tmp, _, problem = twin
     result = fit(problem, progress=False)

@@ -65,6 +65,7 @@ def test_weightless_riser_stays_at_rest():
     assert float(jnp.max(jnp.abs(sol.ys.velocity))) == 0.0
 
 
+@pytest.mark.slow
 def test_energy_conserved_over_100_periods():
     text = pendulum_beam(segments=6)
     _, model, _ = model_from(text)
