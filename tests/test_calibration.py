@@ -86,7 +86,7 @@ checkpoint_every = 5
 CD_TRUE, CM_TRUE = 1.1, 0.9
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")  # shared with a slow test, which runs last
 def forced(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("forced")
     runs = [{"name": "u0.8", "tow_speed": 0.8, "amplitude": 0.15, "period": 1.5},
@@ -97,6 +97,7 @@ def forced(tmp_path_factory):
     return tmp, problem_from(tmp, "forced", synth, FORCED_BODY)
 
 
+@pytest.mark.slow
 def test_forced_twin_recovers_cd_cm(forced):
     _, problem = forced
     result = fit(problem, progress=False)

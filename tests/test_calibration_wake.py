@@ -112,6 +112,7 @@ def test_wake_cl0_twin(twin):
         assert float(f["fit/lift_model/wake_oscillator_cl0"][()]) == pytest.approx(cl0)
 
 
+@pytest.mark.slow
 def test_cl0_gradient_matches_finite_differences(twin):
     _, _, problem = twin
     # the full gradient (warm-up differentiated too) is the derivative finite differences
