@@ -162,18 +162,32 @@ def reactions(model: Model, acc, forces, mass: NodeMass) -> Float[Array, "nodes 
     return jnp.where(model.boundary.fixed, inertia - forces, 0.0)
 
 
-def rhs(t, y: State, model: Model) -> State:
-    """Right-hand side for diffrax: d(State)/dt."""
+def rates_and_flow(t, y: State, model: Model):
+    """d(State)/dt and the segment flow it was computed with."""
     prescribed = prescribed_motion(model, t)
     r, v = apply_constraints(model, t, y.position, y.velocity, prescribed)
     acc, _, _, flow = accelerations(model, t, r, v, y.lift, prescribed)
     free = ~model.boundary.fixed
     vmid_acc = 0.5 * (acc[1:] + acc[:-1])
-    return State(
+    rates = State(
         position=jnp.where(free, v, 0.0),
         velocity=jnp.where(free, acc, 0.0),
         lift=model.lift_model.state_rate(y.lift, flow, vmid_acc),
     )
+    return rates, flow
+
+
+def rhs(t, y: State, model: Model) -> State:
+    """Right-hand side for diffrax: d(State)/dt."""
+    return rates_and_flow(t, y, model)[0]
+
+
+def rates_and_lift_stiffness(t, y: State, model: Model):
+    """d(State)/dt and the lift model's stiff part J at y
+    (:meth:`vivjax.lift.AbstractLiftModel.stiff_part`; None for models without one), from
+    one evaluation of the flow."""
+    rates, flow = rates_and_flow(t, y, model)
+    return rates, model.lift_model.stiff_part(y.lift, flow)
 
 
 def mechanical_energy(model: Model, r, v) -> Float[Array, ""]:

@@ -44,8 +44,8 @@ same predictor as :class:`vivjax.verlet.VelocityVerlet`, here with the implicit 
 in it, so no stiff acceleration times h enters the drag or the damping). That evaluation
 gives the exact a^ax_{n+1} (the tension of the new strain, the new tangents and masses)
 and a^o_{n+1}, used in the velocity update and kept for the next step (first same as last).
-The lift states (State.lift) are integrated explicitly as in Verlet (Heun, predictor
-w_n + h g_n).
+The lift states (State.lift) are integrated as in Verlet (Heun, predictor w_n + h g_n;
+a lift model's stiff part implicitly, :func:`vivjax.lift.lift_corrector`).
 
 Properties. On a linear axial spring alone this is the trapezoidal rule: unconditionally
 stable, no amplitude error (unresolved axial modes keep their amplitude and get a phase
@@ -73,6 +73,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .dynamics import State, accelerations, apply_constraints, prescribed_motion, rhs
+from .lift import lift_corrector, lift_predictor
 from .model import Model
 from .node_mass import NodeMass
 from .structure import axial_pair_forces, pressure_tension, segment_geometry
@@ -90,6 +91,7 @@ class _Rates(eqx.Module):
     lift: Float[Array, "segments n"]
     mass: NodeMass
     tangent: Float[Array, "segments 3"]
+    lift_stiffness: Float[Array, "segments n n"] | None
 
 
 def _check(model: Model):
@@ -123,7 +125,7 @@ def _evaluate(model: Model, t, r, v, w) -> _Rates:
     tension, tan = axial_tension(model, r, v)
     axial = _free_solve(model.boundary.fixed, mass, axial_pair_forces(tension, tan))
     return _Rates(position=r, velocity=v, acceleration=acc, axial=axial, lift=lift_rate,
-                  mass=mass, tangent=tan)
+                  mass=mass, tangent=tan, lift_stiffness=model.lift_model.stiff_part(w, flow))
 
 
 def _tension_system(model: Model, rates: _Rates, alpha):
@@ -190,7 +192,7 @@ class IMEXNewmark(diffrax.AbstractSolver):
         ax1 = _free_solve(fixed, f0.mass, axial_pair_forces(tension, t))
         r1 = r_exp + beta * h**2 * ax1  # zero on prescribed DOFs
         v_pred = v_exp + gamma * h * ax1
-        w_pred = y0.lift + h * f0.lift
+        w_pred = lift_predictor(y0.lift, f0.lift, f0.lift_stiffness, h)
         # barriers: the evaluation runs as one block, not fused into (and duplicated
         # across) the update kernels (as solve_dynamics does for the right-hand side)
         barrier = jax.lax.optimization_barrier
@@ -202,7 +204,8 @@ class IMEXNewmark(diffrax.AbstractSolver):
         free = ~fixed
         y1 = State(position=jnp.where(free, r1, y0.position),
                    velocity=jnp.where(free, v1, y0.velocity),
-                   lift=y0.lift + 0.5 * h * (f0.lift + f1.lift))
+                   lift=lift_corrector(y0.lift, w_pred, f0.lift, f1.lift,
+                                       f1.lift_stiffness, h))
         k0 = State(position=jnp.where(free, h * v0, 0.0),
                    velocity=jnp.where(free, h * f0.acceleration, 0.0), lift=h * f0.lift)
         k1 = State(position=jnp.where(free, h * v1, 0.0),

@@ -47,9 +47,19 @@ class SegmentFlow(eqx.Module):
 
 
 class AbstractLiftModel(eqx.Module):
-    """A lift model with ``n_states`` variables per segment."""
+    """A lift model with ``n_states`` variables per segment.
+
+    A model whose state equations are stiff sets ``has_stiff_part`` and returns from
+    :meth:`stiff_part` the per-segment matrix J that the constant-step solvers take
+    implicitly (see :func:`lift_predictor`)."""
 
     n_states: eqx.AbstractClassVar[int]
+    has_stiff_part: ClassVar[bool] = False
+
+    def stiff_part(self, state, flow: SegmentFlow) -> Float[Array, "segments n n"] | None:
+        """J (segments, n, n), the linear part of d(state)/dt = g(state) to integrate
+        implicitly, with its coefficients frozen at ``state``; None when there is none."""
+        return None
 
     def initial_state(self, n_segments: int) -> Float[Array, "segments n"]:
         raise NotImplementedError
@@ -145,6 +155,7 @@ class WakeOscillatorLift(AbstractLiftModel):
     cl0: Float[Array, ""]
     initial_phase: Float[Array, " segments"]
     n_states: ClassVar[int] = 2
+    has_stiff_part: ClassVar[bool] = True
 
     def initial_state(self, n_segments):
         q0 = 2.0 * jnp.sin(self.initial_phase)
@@ -162,6 +173,19 @@ class WakeOscillatorLift(AbstractLiftModel):
         pdot = self.a / flow.diameter * ydd - self.epsilon * omega * (q**2 - 1.0) * p
         pdot = pdot - omega**2 * q
         return jnp.stack([p, pdot], axis=-1)
+
+    def stiff_part(self, state, flow):
+        """[[0, 1], [-Omega_f^2, -c]] with c = eps Omega_f (q^2 - 1): the wake's own
+        oscillator and its van der Pol damping, which grows as q^2 and bounds an explicit
+        step to c h < 2. det(I - h J) = 1 + h c + h^2 Omega_f^2 > 0 for any h when eps < 2
+        (c >= -eps Omega_f), and J is smooth in the state, so the update keeps exact
+        gradients."""
+        q = state[:, 0]
+        omega = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
+        c = self.epsilon * omega * (q**2 - 1.0)
+        zero = jnp.zeros_like(q)
+        return jnp.stack([jnp.stack([zero, zero + 1.0], axis=-1),
+                          jnp.stack([-(omega**2), -c], axis=-1)], axis=-2)
 
 
 class SynchronisationLift(AbstractLiftModel):
@@ -202,3 +226,44 @@ class SynchronisationLift(AbstractLiftModel):
         phi_y = jnp.arctan2(jnp.where(moving, s, 0.0), jnp.where(moving, c, 1.0))
         pull = jnp.where(moving, jnp.sin(phi_y - phi), 0.0)
         return (scale * (self.cf + self.df * pull))[:, None]
+
+
+def solve_stiff(jac: Float[Array, "segments n n"], h, b: Float[Array, "segments n"]):
+    """x = (I - h J)^-1 b per segment (closed form for one or two states)."""
+    n = b.shape[-1]
+    a = jnp.eye(n, dtype=b.dtype) - h * jac
+    if n == 1:
+        return b / a[:, :, 0]
+    if n == 2:
+        det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+        x0 = (a[:, 1, 1] * b[:, 0] - a[:, 0, 1] * b[:, 1]) / det
+        x1 = (a[:, 0, 0] * b[:, 1] - a[:, 1, 0] * b[:, 0]) / det
+        return jnp.stack([x0, x1], axis=-1)
+    return jnp.linalg.solve(a, b[..., None])[..., 0]
+
+
+def lift_predictor(w, g, jac, h):
+    """Predicted lift state at t + h from w, its rate g and stiff part J at t.
+
+    Without J (None) explicit Euler, w + h g. With J linearly implicit Euler,
+    w + h (I - h J)^-1 g, which stays bounded for any h when J is dissipative."""
+    if jac is None:
+        return w + h * g
+    return w + h * solve_stiff(jac, h, g)
+
+
+def lift_corrector(w, w_pred, g0, g1, jac1, h):
+    """Lift state at t + h: the trapezoidal rule with J taken implicitly.
+
+    Without J, Heun: w + h/2 (g0 + g1). With J1 (at the predicted state w_pred, where g1
+    was evaluated), the stiff part J1 w at the end of the step replaces its value at
+    w_pred in g1:
+
+        (I - h/2 J1) (w1 - w) = h/2 (g0 + g1 + J1 (w - w_pred)),
+
+    second order like Heun (w1 - w_pred = O(h^2)) and, on the linear part, the trapezoidal
+    rule: A-stable, no amplitude error on an undamped oscillator."""
+    if jac1 is None:
+        return w + 0.5 * h * (g0 + g1)
+    b = g0 + g1 + jnp.einsum("sij,sj->si", jac1, w - w_pred)
+    return w + 0.5 * h * solve_stiff(jac1, 0.5 * h, b)

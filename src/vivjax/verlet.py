@@ -10,6 +10,11 @@ J. Chem. Phys. 76, 637, 1982) with the force evaluated once per step:
     v_{n+1} = v_h + dt/2 a_{n+1}                  (kick)
     w_{n+1} = w_n + dt/2 (g_n + g_{n+1})          (Heun)
 
+A lift model with a stiff part J (the wake oscillator: its own frequency and its van der
+Pol damping, which grows as q^2) has it taken implicitly in the lift update instead: the
+predictor w_n + dt (I - dt J_n)^-1 g_n and the trapezoidal corrector of
+:func:`vivjax.lift.lift_corrector`, still one force evaluation per step.
+
 The forces depend on v (drag, damping) and the end acceleration needs v_{n+1}, which is
 only known after the evaluation: it is predicted as v_n + dt a_n, and the evaluation is
 reused as a_{n+1} for the next step (first same as last). The prediction error is O(dt^2)
@@ -34,8 +39,9 @@ import diffrax
 import jax
 import jax.numpy as jnp
 
-from .dynamics import State
+from .dynamics import State, rates_and_lift_stiffness
 from .hydro import to_nodes
+from .lift import lift_corrector, lift_predictor
 from .model import Model
 from .structure import joint_stiffness
 
@@ -56,30 +62,43 @@ class VelocityVerlet(diffrax.AbstractSolver):
         return 2
 
     def init(self, terms, t0, t1, y0: State, args):
-        return terms.vf(t0, y0, args)
+        return _rates(terms, t0, y0, args)
 
-    def step(self, terms, t0, t1, y0: State, args, solver_state: State, made_jump):
-        f0 = solver_state
+    def step(self, terms, t0, t1, y0: State, args, solver_state, made_jump):
+        f0, j0 = solver_state
         if made_jump is not False:  # a discontinuity at t0: the stored rates are stale
-            fresh = terms.vf(t0, y0, args)
-            f0 = jax.tree_util.tree_map(lambda a, b: jnp.where(made_jump, a, b), fresh, f0)
+            fresh = _rates(terms, t0, y0, args)
+            f0, j0 = jax.tree_util.tree_map(lambda a, b: jnp.where(made_jump, a, b), fresh,
+                                            (f0, j0))
         dt = t1 - t0
         a0, g0 = f0.velocity, f0.lift
         v_half = y0.velocity + 0.5 * dt * a0
         r1 = y0.position + dt * v_half
-        predicted = State(position=r1, velocity=v_half + 0.5 * dt * a0,
-                          lift=y0.lift + dt * g0)
-        f1 = terms.vf(t1, predicted, args)
+        w_pred = lift_predictor(y0.lift, g0, j0, dt)
+        predicted = State(position=r1, velocity=v_half + 0.5 * dt * a0, lift=w_pred)
+        f1, j1 = _rates(terms, t1, predicted, args)
         y1 = State(position=r1,
                    velocity=v_half + 0.5 * dt * f1.velocity,
-                   lift=y0.lift + 0.5 * dt * (g0 + f1.lift))
+                   lift=lift_corrector(y0.lift, w_pred, g0, f1.lift, j1, dt))
         k0 = State(position=dt * y0.velocity, velocity=dt * a0, lift=dt * g0)
         k1 = State(position=dt * y1.velocity, velocity=dt * f1.velocity, lift=dt * f1.lift)
         dense_info = dict(y0=y0, y1=y1, k0=k0, k1=k1)
-        return y1, None, dense_info, f1, diffrax.RESULTS.successful
+        return y1, None, dense_info, (f1, j1), diffrax.RESULTS.successful
 
     def func(self, terms, t0, y0, args):
         return terms.vf(t0, y0, args)
+
+
+def _rates(terms, t, y: State, args):
+    """The rates of y and the lift model's stiff part (None without one). For a lift model
+    with a stiff part (``args`` the :class:`vivjax.model.Model`) both come from
+    :func:`vivjax.dynamics.rates_and_lift_stiffness`, one flow evaluation, behind the same
+    barriers as :func:`vivjax.fixed_step.rhs_term`; otherwise from the term."""
+    lift_model = getattr(args, "lift_model", None)
+    if not getattr(lift_model, "has_stiff_part", False):
+        return terms.vf(t, y, args), None
+    barrier = jax.lax.optimization_barrier
+    return barrier(rates_and_lift_stiffness(t, barrier(y), args))
 
 
 def frequency_bound(model: Model, segment_stiffness):
