@@ -41,8 +41,8 @@ def riser():
 
 @pytest.fixture(scope="module")
 def riser_no_wake():
-    """Without it: IMEX's default step does not account for the wake oscillator's
-    explicit update (docs/theory.md)."""
+    """Without it (these tests compare loops, not lift models; IMEX's 50 ms default step
+    does not resolve the wake's phase, docs/theory.md)."""
     return _riser(forced_riser())
 
 
@@ -85,7 +85,11 @@ def test_gradient_with_steps_on_the_outputs_matches_finite_differences(riser):
         m = with_cd_cm(model, p)
         return mean_top_tension(m, ts, integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet"))
 
-    assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]))
+    # relative step 1e-4: at 1e-5 and 1e-6 the central differences sit on this loss's
+    # rounding floor (1.3e-6 and 3.2e-6 off the reverse value, and they move by 1e-6 when
+    # the forces change by rounding only; the reverse value does not); at 1e-4 they agree
+    # to 5e-8, at 1e-3 to 1e-7 (truncation). Measured 2026-12-16.
+    assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]), step=1e-4)
 
 
 def test_vmapped_batch_equals_single_runs(riser_no_wake):
