@@ -138,7 +138,7 @@ def internal_ends(model: Model, seg: Segments, at_rest: bool = False):
     """Structure, pressure and internal-flow forces (N) that each segment puts on its start
     and end nodes, (segments, 3) each (see :func:`internal_forces` for ``at_rest``)."""
     pairs = elastic_pairs(model, seg.vector) + pressure_pairs(model, seg)
-    if model.section.damped and not at_rest:
+    if not (at_rest or not model.section.damped):
         pairs = pairs + damping_pairs(model, seg.vector, seg.rate)
     start, end = internal_flow_ends(model, seg)
     return start + pairs, end - pairs
@@ -164,8 +164,8 @@ def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: boo
     the segment flow.
 
     The segments' geometry and kinematics are computed once and every per-segment term is
-    added up on the segments before one assembly onto the nodes, so that each segment's
-    terms are evaluated once (:func:`vivjax.structure.ends_to_nodes`).
+    added up on the segments before one assembly onto the nodes (:mod:`vivjax.structure`),
+    which keeps the reverse pass short.
     """
     seg = segments(r, v)
     loads, mass, flow = segment_loads(model, t, seg, lift_state)

@@ -32,9 +32,12 @@ from .model import Model
 from .structure import Segments, ends_to_nodes, safe_norm, segments
 
 
-def submerged_fraction(model: Model, dz, zmid) -> Float[Array, " segments"]:
-    """Wet fraction of each segment of height ``dz`` and midpoint height ``zmid`` (see the
-    module docstring)."""
+def submerged_fraction(model: Model, r) -> Float[Array, " segments"]:
+    """Wet fraction of each segment (see the module docstring)."""
+    return _submerged_fraction(model, r[1:, 2] - r[:-1, 2], 0.5 * (r[1:, 2] + r[:-1, 2]))
+
+
+def _submerged_fraction(model: Model, dz, zmid):
     h = jnp.sqrt(dz**2 + model.section.outer_diameter**2)
     return jnp.clip(0.5 - zmid / h, 0.0, 1.0)
 
@@ -87,7 +90,7 @@ def flow_of_segments(model: Model, t, seg: Segments):
     drag_dir = un * inv[:, None]
     lift_dir = jnp.cross(tan, drag_dir)
     reynolds = speed * sec.outer_diameter / env.kinematic_viscosity
-    wet = submerged_fraction(model, seg.vector[:, 2], seg.midpoint[:, 2])
+    wet = _submerged_fraction(model, seg.vector[:, 2], seg.midpoint[:, 2])
     inclination = flow_inclination(speed, safe_norm(ut))
 
     def coef(c):

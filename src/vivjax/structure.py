@@ -146,12 +146,7 @@ def axial_strain_rate(model: Model, r, v) -> Float[Array, " segments"]:
 
 
 def _joints(model: Model, t: Float[Array, "segments 3"]):
-    """Incoming and outgoing unit tangents (J, 3) of each joint, in arc-length order.
-
-    A clamped bottom end is a joint between its clamp direction and segment 0; a clamped
-    top end is a joint between segment N - 1 and minus its clamp direction (the direction
-    leaves the end into the riser, so the riser arrives along its opposite).
-    """
+    """Incoming and outgoing unit tangents of each joint from the segment tangents."""
     a, b = t[:-1], t[1:]
     bnd = model.boundary
     if bnd.bottom_clamped:
@@ -161,6 +156,17 @@ def _joints(model: Model, t: Float[Array, "segments 3"]):
         a = jnp.concatenate([a, t[-1:]])
         b = jnp.concatenate([b, -bnd.top_clamp_direction[None]])
     return a, b
+
+
+def joint_tangents(model: Model, r: Float[Array, "nodes 3"]):
+    """Incoming and outgoing unit tangents (J, 3) of each joint, in arc-length order.
+
+    A clamped bottom end is a joint between its clamp direction and segment 0; a clamped
+    top end is a joint between segment N - 1 and minus its clamp direction (the direction
+    leaves the end into the riser, so the riser arrives along its opposite).
+    """
+    _, _, t = segment_geometry(r)
+    return _joints(model, t)
 
 
 def _curvature(model: Model, d: Float[Array, "segments 3"]) -> Float[Array, "joints 3"]:
@@ -264,6 +270,11 @@ def segment_dissipation(model: Model, d, rate) -> Float[Array, ""]:
     return axial + bend
 
 
+def dissipation(model: Model, r, v) -> Float[Array, ""]:
+    """Rayleigh dissipation function R (W), quadratic in v."""
+    return segment_dissipation(model, r[1:] - r[:-1], v[1:] - v[:-1])
+
+
 def elastic_pairs(model: Model, d) -> Float[Array, "segments 3"]:
     """P_j = dU/dd_j (N): the elastic forces as opposite pairs (:func:`pair_forces`)."""
     return jax.grad(segment_strain_energy, argnums=1)(model, d)
@@ -293,8 +304,12 @@ def internal_pressure(model: Model) -> Float[Array, " segments"]:
     return fl.pressure_bottom + (fl.pressure_top - fl.pressure_bottom) * frac
 
 
-def external_pressure(model: Model, zmid) -> Float[Array, " segments"]:
-    """Hydrostatic pressure at segment midpoints of height ``zmid`` (Pa): rho_w g max(-z, 0)."""
+def external_pressure(model: Model, r) -> Float[Array, " segments"]:
+    """Hydrostatic pressure at segment midpoints (Pa): rho_w g max(-z, 0)."""
+    return _external_pressure(model, 0.5 * (r[1:, 2] + r[:-1, 2]))
+
+
+def _external_pressure(model: Model, zmid):
     env = model.environment
     return env.water_density * env.gravity * jnp.maximum(-zmid, 0.0)
 
@@ -307,7 +322,7 @@ def pressure_tension(model: Model, r) -> Float[Array, " segments"]:
 def _pressure_tension(model: Model, zmid):
     sec = model.section
     return (-internal_pressure(model) * sec.inner_area
-            + external_pressure(model, zmid) * sec.outer_area)
+            + _external_pressure(model, zmid) * sec.outer_area)
 
 
 def axial_pair_forces(axial_force, t) -> Float[Array, "nodes 3"]:
