@@ -25,19 +25,11 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .hydro import added_mass_coefficient, flow_of_segments, morison_forces, to_nodes
-from .internal_flow import internal_flow_ends
+from .hydro import added_mass_coefficient, morison_forces, segment_flow, to_nodes
+from .internal_flow import internal_flow_forces
 from .model import Model
 from .node_mass import NodeMass
-from .structure import (
-    Segments,
-    damping_pairs,
-    elastic_pairs,
-    ends_to_nodes,
-    pressure_pairs,
-    segments,
-    strain_energy,
-)
+from .structure import damping_forces, elastic_forces, pressure_forces, strain_energy
 
 
 class State(eqx.Module):
@@ -110,12 +102,14 @@ def support_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
     return -bnd.support_stiffness * (r - bnd.support_anchor) - bnd.support_damping * v
 
 
-def segment_loads(model: Model, t, seg: Segments, lift_state):
-    """Gravity, buoyancy, Morison and lift loads per segment (N), node masses
-    (:class:`vivjax.node_mass.NodeMass`) and the segment flow."""
-    flow, extras = flow_of_segments(model, t, seg)
-    loads = gravity_buoyancy(model, extras["wet"]) + morison_forces(model, flow, extras)
-    loads = loads + model.lift_model.force(lift_state, flow)
+def external_forces(model: Model, t, r, v, lift_state):
+    """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
+    point loads. Returns (node forces, node masses (:class:`vivjax.node_mass.NodeMass`),
+    segment flow)."""
+    flow, extras = segment_flow(model, t, r, v)
+    seg = gravity_buoyancy(model, extras["wet"]) + morison_forces(model, flow, extras)
+    seg = seg + model.lift_model.force(lift_state, flow)
+    forces = to_nodes(seg) + model.boundary.point_loads
     sec, fl = model.section, model.fluid
     added = added_mass_coefficient(model, extras)
     mass = NodeMass(
@@ -123,30 +117,7 @@ def segment_loads(model: Model, t, seg: Segments, lift_state):
         coefficient=0.5 * added,
         tangent=flow.tangent,
     )
-    return loads, mass, flow
-
-
-def external_forces(model: Model, t, r, v, lift_state):
-    """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
-    point loads. Returns (node forces, node masses (:class:`vivjax.node_mass.NodeMass`),
-    segment flow)."""
-    loads, mass, flow = segment_loads(model, t, segments(r, v), lift_state)
-    return to_nodes(loads) + model.boundary.point_loads, mass, flow
-
-
-def internal_ends(model: Model, seg: Segments, at_rest: bool = False):
-    """Structure, pressure and internal-flow forces (N) that each segment puts on its start
-    and end nodes, (segments, 3) each (see :func:`internal_forces` for ``at_rest``)."""
-    pairs = elastic_pairs(model, seg.vector) + pressure_pairs(model, seg)
-    if not (at_rest or not model.section.damped):
-        pairs = pairs + damping_pairs(model, seg.vector, seg.rate)
-    start, end = internal_flow_ends(model, seg)
-    return start + pairs, end - pairs
-
-
-def node_terms(model: Model, r, v) -> Float[Array, "nodes 3"]:
-    """Seabed contact and supports, which act on the nodes themselves (N)."""
-    return seabed_forces(model, r, v) + support_forces(model, r, v)
+    return forces, mass, flow
 
 
 def internal_forces(model: Model, r, v, at_rest: bool = False):
@@ -156,23 +127,23 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
     to keep the compiled statics small; so does an undamped section (``section.damped``
     false), where they are identically zero.
     """
-    return ends_to_nodes(*internal_ends(model, segments(r, v), at_rest)) + node_terms(model, r, v)
+    f = (
+        elastic_forces(model, r)
+        + pressure_forces(model, r)
+        + internal_flow_forces(model, r, v)
+        + seabed_forces(model, r, v)
+        + support_forces(model, r, v)
+    )
+    if at_rest or not model.section.damped:
+        return f
+    return f + damping_forces(model, r, v)
 
 
 def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False):
     """Total node forces (nodes, 3), node masses (:class:`vivjax.node_mass.NodeMass`) and
-    the segment flow.
-
-    The segments' geometry and kinematics are computed once and every per-segment term is
-    added up on the segments before one assembly onto the nodes (:mod:`vivjax.structure`),
-    which keeps the reverse pass short.
-    """
-    seg = segments(r, v)
-    loads, mass, flow = segment_loads(model, t, seg, lift_state)
-    start, end = internal_ends(model, seg, at_rest)
-    half = 0.5 * load_factor * loads
-    forces = ends_to_nodes(start + half, end + half) + node_terms(model, r, v)
-    return forces + load_factor * model.boundary.point_loads, mass, flow
+    the segment flow."""
+    ext, mass_matrix, flow = external_forces(model, t, r, v, lift_state)
+    return load_factor * ext + internal_forces(model, r, v, at_rest), mass_matrix, flow
 
 
 def accelerations(model: Model, t, r, v, lift_state, prescribed=None):

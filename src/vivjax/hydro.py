@@ -29,15 +29,13 @@ from jaxtyping import Array, Float
 
 from .lift import SegmentFlow
 from .model import Model
-from .structure import Segments, ends_to_nodes, safe_norm, segments
+from .structure import safe_norm, segment_geometry
 
 
 def submerged_fraction(model: Model, r) -> Float[Array, " segments"]:
     """Wet fraction of each segment (see the module docstring)."""
-    return _submerged_fraction(model, r[1:, 2] - r[:-1, 2], 0.5 * (r[1:, 2] + r[:-1, 2]))
-
-
-def _submerged_fraction(model: Model, dz, zmid):
+    dz = r[1:, 2] - r[:-1, 2]
+    zmid = 0.5 * (r[1:, 2] + r[:-1, 2])
     h = jnp.sqrt(dz**2 + model.section.outer_diameter**2)
     return jnp.clip(0.5 - zmid / h, 0.0, 1.0)
 
@@ -71,16 +69,13 @@ def segment_flow(model: Model, t, r, v):
     of what the Morison terms need (fluid acceleration, tangential velocity, Re, CD, CDt,
     CM, submerged fraction).
     """
-    return flow_of_segments(model, t, segments(r, v))
-
-
-def flow_of_segments(model: Model, t, seg: Segments):
-    """:func:`segment_flow` of the segments' geometry and kinematics."""
     env = model.environment
     sec = model.section
     hyd = model.hydrodynamics
-    length, tan, vmid = seg.length, seg.tangent, seg.mid_velocity
-    uf, af = fluid_kinematics(model, t, seg.midpoint)
+    _, length, tan = segment_geometry(r)
+    mid = 0.5 * (r[1:] + r[:-1])
+    vmid = 0.5 * (v[1:] + v[:-1])
+    uf, af = fluid_kinematics(model, t, mid)
     u = uf - vmid
     un = normal_part(tan, u)
     ut = u - un
@@ -90,7 +85,7 @@ def flow_of_segments(model: Model, t, seg: Segments):
     drag_dir = un * inv[:, None]
     lift_dir = jnp.cross(tan, drag_dir)
     reynolds = speed * sec.outer_diameter / env.kinematic_viscosity
-    wet = _submerged_fraction(model, seg.vector[:, 2], seg.midpoint[:, 2])
+    wet = submerged_fraction(model, r)
     inclination = flow_inclination(speed, safe_norm(ut))
 
     def coef(c):
@@ -162,4 +157,5 @@ def added_mass(model: Model, flow: SegmentFlow, extras) -> Float[Array, "segment
 def to_nodes(per_segment):
     """Split a per-segment quantity half-and-half onto its two end nodes."""
     half = 0.5 * per_segment
-    return ends_to_nodes(half, half)
+    zero = jnp.zeros((1,) + per_segment.shape[1:], dtype=per_segment.dtype)
+    return jnp.concatenate([half, zero]) + jnp.concatenate([zero, half])

@@ -25,30 +25,24 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .model import Model
-from .structure import Segments, ends_to_nodes, segments
+from .structure import segment_geometry
 
 
-def internal_flow_ends(model: Model, seg: Segments):
-    """The internal-flow forces (N) that each segment puts on its start and end nodes,
-    (segments, 3) each: the momentum fluxes across its midpoint, the turning flow in its two
-    half segments, and the inlet (node 0) and outlet (node N) fluxes on the end segments."""
+def internal_flow_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
+    """Force of the conveyed fluid on each node (N)."""
     sec = model.section
     fl = model.fluid
     mdot = fl.density * fl.flow_rate
     area = jnp.where(sec.inner_area > 0, sec.inner_area, 1.0)
     speed = jnp.where(sec.inner_area > 0, fl.flow_rate / area, 0.0)
-    t = seg.tangent
-    flux = seg.mid_velocity + speed[:, None] * t  # fluid velocity in each segment
-    # node velocities at the two ends: v_0 = vmid_0 - dv_0 / 2, v_N = vmid_N-1 + dv_N-1 / 2
-    inlet = seg.mid_velocity[0] - 0.5 * seg.rate[0] + speed[0] * t[0]
-    outlet = seg.mid_velocity[-1] + 0.5 * seg.rate[-1] + speed[-1] * t[-1]
-    tdot = (seg.rate - jnp.sum(t * seg.rate, axis=-1, keepdims=True) * t) / seg.length[:, None]
+    _, length, t = segment_geometry(r)
+    vmid = 0.5 * (v[1:] + v[:-1])
+    flux = vmid + speed[:, None] * t  # fluid velocity in each segment
+    flux_in = jnp.concatenate([v[:1] + speed[:1, None] * t[:1], flux])
+    flux_out = jnp.concatenate([flux, v[-1:] + speed[-1:, None] * t[-1:]])
+    dv = v[1:] - v[:-1]
+    tdot = (dv - jnp.sum(t * dv, axis=-1, keepdims=True) * t) / length[:, None]
     turning = 0.5 * sec.length[:, None] * tdot
-    start = (-mdot * (flux + turning)).at[0].add(mdot * inlet)
-    end = (mdot * (flux - turning)).at[-1].add(-mdot * outlet)
-    return start, end
-
-
-def internal_flow_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
-    """Force of the conveyed fluid on each node (N)."""
-    return ends_to_nodes(*internal_flow_ends(model, segments(r, v)))
+    zero = jnp.zeros((1, 3), dtype=r.dtype)
+    turning_nodes = jnp.concatenate([turning, zero]) + jnp.concatenate([zero, turning])
+    return -mdot * (flux_out - flux_in) - mdot * turning_nodes
