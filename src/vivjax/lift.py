@@ -228,18 +228,17 @@ class SynchronisationLift(AbstractLiftModel):
         return (scale * (self.cf + self.df * pull))[:, None]
 
 
-def solve_stiff(jac: Float[Array, "segments n n"], h, b: Float[Array, "segments n"]):
-    """x = (I - h J)^-1 b per segment (closed form for one or two states)."""
-    n = b.shape[-1]
-    a = jnp.eye(n, dtype=b.dtype) - h * jac
-    if n == 1:
-        return b / a[:, :, 0]
-    if n == 2:
-        det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
-        x0 = (a[:, 1, 1] * b[:, 0] - a[:, 0, 1] * b[:, 1]) / det
-        x1 = (a[:, 0, 0] * b[:, 1] - a[:, 1, 0] * b[:, 0]) / det
-        return jnp.stack([x0, x1], axis=-1)
-    return jnp.linalg.solve(a, b[..., None])[..., 0]
+def solve_stiff(jac: Float[Array, "segments 2 2"], h, b: Float[Array, "segments 2"]):
+    """x = (I - h J)^-1 b per segment, in closed form for two states (the only stiff
+    lift model, the wake oscillator, has two)."""
+    if b.shape[-1] != 2:
+        raise NotImplementedError(f"a stiff part with {b.shape[-1]} states per segment: "
+                                  "the lift update solves 2 x 2 systems only")
+    a = jnp.eye(2, dtype=b.dtype) - h * jac
+    det = a[:, 0, 0] * a[:, 1, 1] - a[:, 0, 1] * a[:, 1, 0]
+    x0 = (a[:, 1, 1] * b[:, 0] - a[:, 0, 1] * b[:, 1]) / det
+    x1 = (a[:, 0, 0] * b[:, 1] - a[:, 1, 0] * b[:, 0]) / det
+    return jnp.stack([x0, x1], axis=-1)
 
 
 def lift_predictor(w, g, jac, h):
