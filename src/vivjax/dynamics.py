@@ -25,11 +25,12 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from .hydro import added_mass_coefficient, morison_forces, segment_flow, to_nodes
+from .hydro import added_mass_coefficient, morison_forces, segment_flow
 from .internal_flow import internal_flow_forces
 from .model import Model
 from .node_mass import NodeMass
-from .structure import damping_forces, elastic_forces, pressure_forces, strain_energy
+from .stencils import midpoints, to_nodes
+from .structure import pressure_forces, strain_energy, structural_forces
 
 
 class State(eqx.Module):
@@ -127,16 +128,14 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
     to keep the compiled statics small; so does an undamped section (``section.damped``
     false), where they are identically zero.
     """
-    f = (
-        elastic_forces(model, r)
+    damped = not at_rest and model.section.damped
+    return (
+        structural_forces(model, r, v if damped else None)
         + pressure_forces(model, r)
         + internal_flow_forces(model, r, v)
         + seabed_forces(model, r, v)
         + support_forces(model, r, v)
     )
-    if at_rest or not model.section.damped:
-        return f
-    return f + damping_forces(model, r, v)
 
 
 def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False):
@@ -168,7 +167,7 @@ def rates_and_flow(t, y: State, model: Model):
     r, v = apply_constraints(model, t, y.position, y.velocity, prescribed)
     acc, _, _, flow = accelerations(model, t, r, v, y.lift, prescribed)
     free = ~model.boundary.fixed
-    vmid_acc = 0.5 * (acc[1:] + acc[:-1])
+    vmid_acc = midpoints(acc)
     rates = State(
         position=jnp.where(free, v, 0.0),
         velocity=jnp.where(free, acc, 0.0),

@@ -29,13 +29,14 @@ from jaxtyping import Array, Float
 
 from .lift import SegmentFlow
 from .model import Model
+from .stencils import differences, midpoints
 from .structure import safe_norm, segment_geometry
 
 
 def submerged_fraction(model: Model, r) -> Float[Array, " segments"]:
     """Wet fraction of each segment (see the module docstring)."""
-    dz = r[1:, 2] - r[:-1, 2]
-    zmid = 0.5 * (r[1:, 2] + r[:-1, 2])
+    dz = differences(r[:, 2])
+    zmid = midpoints(r[:, 2])
     h = jnp.sqrt(dz**2 + model.section.outer_diameter**2)
     return jnp.clip(0.5 - zmid / h, 0.0, 1.0)
 
@@ -73,8 +74,7 @@ def segment_flow(model: Model, t, r, v):
     sec = model.section
     hyd = model.hydrodynamics
     _, length, tan = segment_geometry(r)
-    mid = 0.5 * (r[1:] + r[:-1])
-    vmid = 0.5 * (v[1:] + v[:-1])
+    mid, vmid = midpoints(r), midpoints(v)
     uf, af = fluid_kinematics(model, t, mid)
     u = uf - vmid
     un = normal_part(tan, u)
@@ -152,10 +152,3 @@ def added_mass(model: Model, flow: SegmentFlow, extras) -> Float[Array, "segment
     t = flow.tangent
     proj = jnp.eye(3) - t[:, :, None] * t[:, None, :]
     return ma[:, None, None] * proj
-
-
-def to_nodes(per_segment):
-    """Split a per-segment quantity half-and-half onto its two end nodes."""
-    half = 0.5 * per_segment
-    zero = jnp.zeros((1,) + per_segment.shape[1:], dtype=per_segment.dtype)
-    return jnp.concatenate([half, zero]) + jnp.concatenate([zero, half])

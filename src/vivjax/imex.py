@@ -76,6 +76,7 @@ from .dynamics import State, accelerations, apply_constraints, prescribed_motion
 from .lift import lift_corrector, lift_predictor
 from .model import Model
 from .node_mass import NodeMass
+from .stencils import differences, midpoints
 from .structure import axial_pair_forces, pressure_tension, segment_geometry
 from .verlet import frequency_bound
 
@@ -107,7 +108,7 @@ def axial_tension(model: Model, r, v):
     _, length, t = segment_geometry(r)
     tension = sec.axial_stiffness * (length / sec.length - 1.0)
     if sec.damped:
-        rate = jnp.sum(t * (v[1:] - v[:-1]), axis=-1) / sec.length
+        rate = jnp.sum(t * differences(v), axis=-1) / sec.length
         tension = tension + sec.axial_damping * rate
     return tension, t
 
@@ -121,7 +122,7 @@ def _evaluate(model: Model, t, r, v, w) -> _Rates:
     prescribed = prescribed_motion(model, t)
     r, v = apply_constraints(model, t, r, v, prescribed)
     acc, _, mass, flow = accelerations(model, t, r, v, w, prescribed)
-    lift_rate = model.lift_model.state_rate(w, flow, 0.5 * (acc[1:] + acc[:-1]))
+    lift_rate = model.lift_model.state_rate(w, flow, midpoints(acc))
     tension, tan = axial_tension(model, r, v)
     axial = _free_solve(model.boundary.fixed, mass, axial_pair_forces(tension, tan))
     return _Rates(position=r, velocity=v, acceleration=acc, axial=axial, lift=lift_rate,
@@ -184,8 +185,8 @@ class IMEXNewmark(diffrax.AbstractSolver):
         t = f0.tangent
         c = sec.axial_damping if sec.damped else jnp.zeros_like(sec.axial_damping)
         alpha = (beta * h**2 * sec.axial_stiffness + gamma * h * c) / sec.length
-        strain = jnp.sum(t * (r_exp[1:] - r_exp[:-1]), axis=-1) / sec.length - 1.0
-        rate = jnp.sum(t * (v_exp[1:] - v_exp[:-1]), axis=-1) / sec.length
+        strain = jnp.sum(t * differences(r_exp), axis=-1) / sec.length - 1.0
+        rate = jnp.sum(t * differences(v_exp), axis=-1) / sec.length
         lower, diag, upper = _tension_system(model, f0, alpha)
         tension = jax.lax.linalg.tridiagonal_solve(
             lower, diag, upper, (sec.axial_stiffness * strain + c * rate)[:, None])[:, 0]

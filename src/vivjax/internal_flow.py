@@ -25,6 +25,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .model import Model
+from .stencils import differences, midpoints, to_nodes
 from .structure import segment_geometry
 
 
@@ -36,13 +37,12 @@ def internal_flow_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
     area = jnp.where(sec.inner_area > 0, sec.inner_area, 1.0)
     speed = jnp.where(sec.inner_area > 0, fl.flow_rate / area, 0.0)
     _, length, t = segment_geometry(r)
-    vmid = 0.5 * (v[1:] + v[:-1])
+    vmid = midpoints(v)
     flux = vmid + speed[:, None] * t  # fluid velocity in each segment
     flux_in = jnp.concatenate([v[:1] + speed[:1, None] * t[:1], flux])
     flux_out = jnp.concatenate([flux, v[-1:] + speed[-1:, None] * t[-1:]])
-    dv = v[1:] - v[:-1]
+    dv = differences(v)
     tdot = (dv - jnp.sum(t * dv, axis=-1, keepdims=True) * t) / length[:, None]
     turning = 0.5 * sec.length[:, None] * tdot
-    zero = jnp.zeros((1, 3), dtype=r.dtype)
-    turning_nodes = jnp.concatenate([turning, zero]) + jnp.concatenate([zero, turning])
+    turning_nodes = 2.0 * to_nodes(turning)
     return -mdot * (flux_out - flux_in) - mdot * turning_nodes

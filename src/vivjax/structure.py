@@ -21,7 +21,8 @@ Dissipation (Rayleigh), quadratic in the velocities:
 
     R = sum_j 0.5 C_j l0_j (d eps_j/dt)^2 + sum_i 0.5 c_i |d kappa_b,i / dt|^2
 
-Forces are F = -dU/dr - dR/dv, both by jax.grad; d kappa_b/dt is a jax.jvp along v.
+Forces are F = -dU/dr - dR/dv, written out in closed form in :func:`structural_forces`
+(checked against jax.grad of U and R, where d kappa_b/dt is a jax.jvp along v).
 
 Tensions (DESIGN.md): wall tension T_w = EA eps + C d(eps)/dt (the axial force in the wall);
 effective tension T_e = T_w - p_i A_i + p_o A_o. The pressure terms enter the dynamics as
@@ -36,6 +37,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .model import Model
+from .stencils import differences, midpoints, node_differences
 
 
 def safe_norm(x: Float[Array, "... 3"], axis: int = -1) -> Float[Array, ...]:
@@ -47,7 +49,7 @@ def safe_norm(x: Float[Array, "... 3"], axis: int = -1) -> Float[Array, ...]:
 
 def segment_geometry(r: Float[Array, "nodes 3"]):
     """Segment vectors d (S, 3), stretched lengths (S,) and unit tangents t (S, 3)."""
-    d = r[1:] - r[:-1]
+    d = differences(r)
     length = safe_norm(d)
     t = d / jnp.where(length > 0, length, 1.0)[:, None]
     return d, length, t
@@ -62,7 +64,7 @@ def axial_strain(model: Model, r: Float[Array, "nodes 3"]) -> Float[Array, " seg
 def axial_strain_rate(model: Model, r, v) -> Float[Array, " segments"]:
     """d(eps)/dt = t . (v_{j+1} - v_j) / l0_j."""
     _, _, t = segment_geometry(r)
-    return jnp.sum(t * (v[1:] - v[:-1]), axis=-1) / model.section.length
+    return jnp.sum(t * differences(v), axis=-1) / model.section.length
 
 
 def joint_tangents(model: Model, r: Float[Array, "nodes 3"]):
@@ -72,7 +74,11 @@ def joint_tangents(model: Model, r: Float[Array, "nodes 3"]):
     top end is a joint between segment N - 1 and minus its clamp direction (the direction
     leaves the end into the riser, so the riser arrives along its opposite).
     """
-    _, _, t = segment_geometry(r)
+    return _joints_of(model, segment_geometry(r)[2])
+
+
+def _joints_of(model: Model, t: Float[Array, "segments 3"]):
+    """:func:`joint_tangents` from the segment tangents."""
     a, b = t[:-1], t[1:]
     bnd = model.boundary
     if bnd.bottom_clamped:
@@ -174,13 +180,89 @@ def dissipation(model: Model, r, v) -> Float[Array, ""]:
     return axial + bend
 
 
+def _joint_cotangent(model: Model, g_a, g_b) -> Float[Array, "segments 3"]:
+    """Transpose of :func:`joint_tangents` (the clamp directions are constants): the
+    cotangent of the segment tangents from those of the joints' a and b."""
+    bnd = model.boundary
+    if bnd.bottom_clamped:
+        g_a, g_b0, g_b = g_a[1:], g_b[:1], g_b[1:]
+    if bnd.top_clamped:
+        g_a, g_a_end, g_b = g_a[:-1], g_a[-1:], g_b[:-1]
+    zero = jnp.zeros_like(g_a[:1])
+    g_t = jnp.concatenate([g_a, zero]) + jnp.concatenate([zero, g_b])
+    if bnd.bottom_clamped:
+        g_t = g_t.at[:1].add(g_b0)
+    if bnd.top_clamped:
+        g_t = g_t.at[-1:].add(g_a_end)
+    return g_t
+
+
+def _tangent_tangent(t, length, d_dot):
+    """dt/dtime = (I - t t^T) d_dot / |d| (the time derivative of the unit tangent)."""
+    return (d_dot - jnp.sum(t * d_dot, axis=-1, keepdims=True) * t) / length[:, None]
+
+
+def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
+    """-dU/dr - dR/dv (N) per node in closed form; without ``v``, -dU/dr only.
+
+    The same forces as ``-jax.grad`` of :func:`strain_energy` and :func:`dissipation`
+    (tests/test_structure.py checks them against it), written out so that the right-hand
+    side holds no nested derivative and its own derivative stays first order:
+
+    - axial: segment j pulls its ends with T_j t_j, T_j = EA eps_j + C d(eps_j)/dt
+      (energy-consistent tension-only: EA max(eps, 0) + C d(eps)/dt [eps > 0]);
+    - bending: with chi = 1 + a . b, kappa_b = 2 (a x b) / chi and the joint moment
+      m = k kappa_b + c d(kappa_b)/dt, the generalised force on the tangents is
+      dU/da = (2 / chi) b x m - (m . kappa_b / chi) b and dU/db = (2 / chi) m x a -
+      (m . kappa_b / chi) a, taken to the segment vectors by (I - t t^T) / |d|;
+      d(kappa_b)/dt is the same formula's directional derivative along
+      dt/dtime = (I - t t^T)(v_{j+1} - v_j) / |d|.
+    """
+    sec = model.section
+    d, length, t = segment_geometry(r)
+    safe_length = jnp.where(length > 0, length, 1.0)
+    eps = length / sec.length - 1.0
+    d_dot = None if v is None else differences(v)
+    stretch = jnp.maximum(eps, 0.0) if sec.tension_only else eps
+    tension = sec.axial_stiffness * stretch
+    if d_dot is not None:
+        eps_rate = jnp.sum(t * d_dot, axis=-1) / sec.length
+        if sec.tension_only:
+            eps_rate = jnp.where(eps > 0, eps_rate, 0.0)
+        tension = tension + sec.axial_damping * eps_rate
+    # bending at the joints
+    a, b = _joints_of(model, t)
+    chi = 1.0 + jnp.sum(a * b, axis=-1)
+    ok = (chi > 0) | (joint_stiffness(model) > 0)
+    inv_chi = jnp.where(ok, 1.0 / jnp.where(ok, chi, 1.0), 0.0)[:, None]
+    kb = 2.0 * jnp.cross(a, b) * inv_chi
+    moment = joint_stiffness(model)[:, None] * kb
+    if d_dot is not None:
+        a_dot, b_dot = _joints_of(model, _tangent_tangent(t, safe_length, d_dot))
+        bnd = model.boundary  # the clamp directions do not move
+        if bnd.bottom_clamped:
+            a_dot = a_dot.at[0].set(0.0)
+        if bnd.top_clamped:
+            b_dot = b_dot.at[-1].set(0.0)
+        chi_dot = jnp.sum(a_dot * b + a * b_dot, axis=-1, keepdims=True)
+        kb_rate = (2.0 * (jnp.cross(a_dot, b) + jnp.cross(a, b_dot)) - kb * chi_dot) * inv_chi
+        moment = moment + sec.bending_damping[:, None] * kb_rate
+    mk = jnp.sum(moment * kb, axis=-1, keepdims=True)
+    g_a = (2.0 * jnp.cross(b, moment) - mk * b) * inv_chi
+    g_b = (2.0 * jnp.cross(moment, a) - mk * a) * inv_chi
+    g_t = _joint_cotangent(model, g_a, g_b)
+    g_d = (g_t - jnp.sum(t * g_t, axis=-1, keepdims=True) * t) / safe_length[:, None]
+    return node_differences(tension[:, None] * t + g_d)  # +pull on node j, -pull on j + 1
+
+
 def elastic_forces(model: Model, r) -> Float[Array, "nodes 3"]:
-    """-dU/dr (N) per node."""
-    return -jax.grad(strain_energy, argnums=1)(model, r)
+    """-dU/dr (N) per node (:func:`structural_forces` without velocities)."""
+    return structural_forces(model, r)
 
 
 def damping_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
-    """-dR/dv (N) per node."""
+    """-dR/dv (N) per node, by ``jax.grad`` of :func:`dissipation` (a reference; the
+    dynamics take it from :func:`structural_forces`)."""
     return -jax.grad(dissipation, argnums=2)(model, r, v)
 
 
@@ -196,7 +278,7 @@ def internal_pressure(model: Model) -> Float[Array, " segments"]:
 def external_pressure(model: Model, r) -> Float[Array, " segments"]:
     """Hydrostatic pressure at segment midpoints (Pa): rho_w g max(-z, 0)."""
     env = model.environment
-    zmid = 0.5 * (r[1:, 2] + r[:-1, 2])
+    zmid = midpoints(r[:, 2])
     return env.water_density * env.gravity * jnp.maximum(-zmid, 0.0)
 
 
@@ -208,9 +290,7 @@ def pressure_tension(model: Model, r) -> Float[Array, " segments"]:
 
 def axial_pair_forces(axial_force, t) -> Float[Array, "nodes 3"]:
     """Node forces of an axial force per segment (positive = tension pulls the ends in)."""
-    f = axial_force[:, None] * t
-    zero = jnp.zeros((1, 3), dtype=f.dtype)
-    return jnp.concatenate([f, zero]) - jnp.concatenate([zero, f])
+    return node_differences(axial_force[:, None] * t)
 
 
 def pressure_forces(model: Model, r) -> Float[Array, "nodes 3"]:

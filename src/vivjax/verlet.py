@@ -40,9 +40,9 @@ import jax
 import jax.numpy as jnp
 
 from .dynamics import State, rates_and_lift_stiffness
-from .hydro import to_nodes
 from .lift import lift_corrector, lift_predictor
 from .model import Model
+from .stencils import to_nodes
 from .structure import joint_stiffness
 
 

@@ -1,0 +1,85 @@
+"""The closed-form structural forces against jax.grad of the strain energy and the
+Rayleigh dissipation function they are derived from (docs/theory.md)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from vivjax.structure import damping_forces, strain_energy, structural_forces
+
+from cases import AIR
+from support import model_from
+
+# Ends: free/pinned, a clamped bottom, a clamped top, both clamped.
+ENDS = {
+    "pinned": ('condition = "pinned"', 'condition = "pinned"'),
+    "clamped bottom": ('condition = "clamped"\ndirection = [0.6, 0.0, 0.8]',
+                       'condition = "pinned"'),
+    "clamped top": ('condition = "pinned"', 'condition = "clamped"\ndirection = [0.0, 0.6, 0.8]'),
+    "both clamped": ('condition = "clamped"\ndirection = [0.0, 0.0, 1.0]',
+                     'condition = "clamped"\ndirection = [0.0, 0.0, 1.0]'),
+}
+
+
+def _model(ends, tension_only=False):
+    bottom, top = ENDS[ends]
+    return model_from(AIR.format(g=9.81) + f"""
+[riser]
+length = 12.0
+segments = 7
+outer_diameter = 0.1
+mass_per_length = 3.0
+axial_stiffness = 2.0e6
+bending_stiffness = 40.0
+axial_damping_ratio = 0.05
+bending_damping_ratio = 0.2
+tension_only = {str(tension_only).lower()}
+[riser.bottom]
+position = [0.0, 0.0, -20.0]
+{bottom}
+[riser.top]
+position = [1.0, 0.5, -9.0]
+{top}
+""")[1]
+
+
+def _disturbed(model, seed):
+    """Positions far from any straight line, with stretched and compressed segments, and
+    random velocities."""
+    rng = np.random.default_rng(seed)
+    n = model.arc_length.shape[0]
+    s = np.asarray(model.arc_length) / float(model.arc_length[-1])
+    r = np.stack([1.0 * s, 0.5 * s, -20.0 + 11.0 * s], axis=1)
+    r = r + rng.normal(scale=0.4, size=(n, 3))
+    return jnp.asarray(r), jnp.asarray(rng.normal(scale=2.0, size=(n, 3)))
+
+
+@pytest.mark.parametrize("ends", list(ENDS))
+@pytest.mark.parametrize("tension_only", [False, True])
+def test_structural_forces_are_the_energy_gradients(ends, tension_only):
+    model = _model(ends, tension_only)
+    assert model.section.damped
+    assert float(jnp.min(model.section.bending_damping)) > 0
+    for seed in range(3):
+        r, v = _disturbed(model, seed)
+        elastic = -jax.grad(strain_energy, argnums=1)(model, r)
+        damping = damping_forces(model, r, v)  # -jax.grad of the dissipation, jvp inside
+        scale = float(jnp.max(jnp.abs(elastic)))
+        np.testing.assert_allclose(structural_forces(model, r), elastic, rtol=0,
+                                   atol=1e-12 * scale)
+        np.testing.assert_allclose(structural_forces(model, r, v), elastic + damping, rtol=0,
+                                   atol=1e-12 * scale)
+        # the bending part alone is far above round-off, so it is checked too
+        assert float(jnp.max(jnp.abs(damping))) > 1e-6 * scale
+
+
+def test_structural_forces_derivative_matches_energy_hessian():
+    """Reverse mode through the closed form gives the (symmetric) stiffness matrix."""
+    model = _model("clamped bottom")
+    r, _ = _disturbed(model, 4)
+    flat = r.ravel()
+    k_closed = -jax.jacrev(lambda x: structural_forces(model, x.reshape(r.shape)).ravel())(flat)
+    k_energy = jax.hessian(lambda x: strain_energy(model, x.reshape(r.shape)))(flat)
+    np.testing.assert_allclose(k_closed, k_energy, rtol=0,
+                               atol=1e-10 * float(jnp.max(jnp.abs(k_energy))))
