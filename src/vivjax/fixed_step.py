@@ -37,7 +37,9 @@ FIXED_STEP_SOLVERS = {"verlet": VelocityVerlet, "imex": IMEXNewmark}
 def rhs_term() -> diffrax.ODETerm:
     """The right-hand side as a diffrax term, behind optimization barriers: it runs as one
     block, not fused into (and duplicated across) the solver's update kernels (measured
-    4-5x on the seed riser's right-hand side, experiments/bench/profile_rhs.py)."""
+    4-5x on the seed riser's right-hand side, experiments/bench/profile_rhs.py). On
+    jaxlib 0.10's CPU backend the optimised HLO holds no barrier any more (they are
+    expanded before fusion; docs/benchmarks.md), so re-measure before relying on it."""
     barrier = jax.lax.optimization_barrier
     return diffrax.ODETerm(lambda t, y, m: barrier(rhs(t, barrier(y), m)))
 
