@@ -219,7 +219,7 @@ def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
       dt/dtime = (I - t t^T)(v_{j+1} - v_j) / |d|.
     """
     sec = model.section
-    d, length, t = segment_geometry(r)
+    _, length, t = segment_geometry(r)
     safe_length = jnp.where(length > 0, length, 1.0)
     eps = length / sec.length - 1.0
     d_dot = None if v is None else differences(v)
