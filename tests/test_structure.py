@@ -22,12 +22,12 @@ ENDS = {
 }
 
 
-def _model(ends, tension_only=False):
+def _model(ends, tension_only=False, segments=7):
     bottom, top = ENDS[ends]
     return model_from(AIR.format(g=9.81) + f"""
 [riser]
 length = 12.0
-segments = 7
+segments = {segments}
 outer_diameter = 0.1
 mass_per_length = 3.0
 axial_stiffness = 2.0e6
@@ -45,22 +45,25 @@ position = [1.0, 0.5, -9.0]
 
 
 def _disturbed(model, seed):
-    """Positions far from any straight line, with stretched and compressed segments, and
-    random velocities."""
+    """Positions far from any straight line, 10% longer than the riser on average (with
+    several segments, some stretched and some compressed), and random velocities."""
     rng = np.random.default_rng(seed)
     n = model.arc_length.shape[0]
     s = np.asarray(model.arc_length) / float(model.arc_length[-1])
-    r = np.stack([1.0 * s, 0.5 * s, -20.0 + 11.0 * s], axis=1)
+    chord = np.array([1.0, 0.5, 11.0])
+    r = np.array([0.0, 0.0, -20.0]) + s[:, None] * 1.1 * 12.0 * chord / np.linalg.norm(chord)
     r = r + rng.normal(scale=0.4, size=(n, 3))
     return jnp.asarray(r), jnp.asarray(rng.normal(scale=2.0, size=(n, 3)))
 
 
-@pytest.mark.parametrize("ends", list(ENDS))
-@pytest.mark.parametrize("tension_only", [False, True])
-def test_structural_forces_are_the_energy_gradients(ends, tension_only):
-    model = _model(ends, tension_only)
+CASES = [(ends, tension_only, 7) for ends in ENDS for tension_only in (False, True)] + [
+    ("pinned", False, 1), ("pinned", True, 1)]  # one segment: no joint
+
+
+@pytest.mark.parametrize(("ends", "tension_only", "segments"), CASES)
+def test_structural_forces_are_the_energy_gradients(ends, tension_only, segments):
+    model = _model(ends, tension_only, segments)
     assert model.section.damped
-    assert float(jnp.min(model.section.bending_damping)) > 0
     for seed in range(3):
         r, v = _disturbed(model, seed)
         elastic = -jax.grad(strain_energy, argnums=1)(model, r)
@@ -70,8 +73,9 @@ def test_structural_forces_are_the_energy_gradients(ends, tension_only):
                                    atol=1e-12 * scale)
         np.testing.assert_allclose(structural_forces(model, r, v), elastic + damping, rtol=0,
                                    atol=1e-12 * scale)
-        # the bending part alone is far above round-off, so it is checked too
+        # the damping part is far above round-off, so it is checked too
         assert float(jnp.max(jnp.abs(damping))) > 1e-6 * scale
+        assert scale > 0
 
 
 def test_structural_forces_derivative_matches_energy_hessian():

@@ -188,7 +188,7 @@ def _joint_cotangent(model: Model, g_a, g_b) -> Float[Array, "segments 3"]:
         g_a, g_b0, g_b = g_a[1:], g_b[:1], g_b[1:]
     if bnd.top_clamped:
         g_a, g_a_end, g_b = g_a[:-1], g_a[-1:], g_b[:-1]
-    zero = jnp.zeros_like(g_a[:1])
+    zero = jnp.zeros((1,) + g_a.shape[1:], dtype=g_a.dtype)  # (a single segment: no joint)
     g_t = jnp.concatenate([g_a, zero]) + jnp.concatenate([zero, g_b])
     if bnd.bottom_clamped:
         g_t = g_t.at[:1].add(g_b0)
