@@ -22,12 +22,16 @@ SLICE_FORMS = {
 }
 
 
-@pytest.mark.parametrize("stencil", list(SLICE_FORMS), ids=lambda f: f.__name__)
-@pytest.mark.parametrize("shape", [(7,), (8, 3), (1, 3), (2,)])
+# shapes of the input: nodes for differences and midpoints (at least two), segments for
+# to_nodes and node_differences (one segment included)
+CASES = [(f, shape) for f in SLICE_FORMS for shape in [(7,), (8, 3), (2,), (2, 3)]] + [
+    (f, (1, 3)) for f in (to_nodes, node_differences)]
+
+
+@pytest.mark.parametrize(("stencil", "shape"), CASES,
+                         ids=lambda p: p.__name__ if callable(p) else str(p))
 def test_stencil_is_its_slice_form(stencil, shape):
     x = jnp.asarray(np.random.default_rng(len(shape)).normal(size=shape) * 1e3)
-    if stencil in (differences, midpoints) and shape[0] < 2:
-        return  # one node has no segment
     ref = SLICE_FORMS[stencil]
     np.testing.assert_array_equal(jax.jit(stencil)(x), ref(x))
     out, vjp = jax.vjp(stencil, x)
