@@ -40,10 +40,11 @@ def mean_top_tension(model, ts, ys):
     return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
 
 
-def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5):
-    """Reverse-mode gradient of ``loss`` at ``p`` against central differences with a
-    relative step ``step``, entry by entry; every entry must be non-zero. Returns it."""
-    grad = eqx.filter_jit(jax.grad(loss))(p)
+def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5, reverse=None):
+    """Reverse-mode gradient of ``loss`` at ``p`` (or the given ``reverse``) against central
+    differences with a relative step ``step``, entry by entry; every entry must be
+    non-zero. Returns it."""
+    grad = eqx.filter_jit(jax.grad(loss))(p) if reverse is None else jnp.asarray(reverse)
     f = eqx.filter_jit(loss)
     for i in range(p.shape[0]):
         h = step * float(p[i])

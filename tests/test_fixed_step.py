@@ -74,22 +74,51 @@ def test_same_trajectory_as_the_diffrax_loop(riser, riser_no_wake, solver):
     assert lift < 1e-9 * max(float(jnp.max(jnp.abs(ref.lift), initial=0.0)), 1.0)
 
 
-def test_gradient_with_steps_on_the_outputs_matches_finite_differences(riser):
-    """Step ends on every output time: the configuration in which diffrax 0.7.2's
-    checkpointed reverse pass went wrong on the benchmark riser (docs/theory.md)."""
+P0 = jnp.asarray([1.1, 0.9])  # CD, CM
+
+
+@pytest.fixture(scope="module")
+def tension_loss(riser):
+    """Mean top tension over the outputs against (CD, CM), for a checkpoint policy."""
     model, y0 = riser
     dt, k = _steps(model, y0, "verlet")
     ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
 
-    def loss(p):
+    def loss(p, checkpoint="output"):
         m = with_cd_cm(model, p)
-        return mean_top_tension(m, ts, integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet"))
+        ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet", checkpoint=checkpoint)
+        return mean_top_tension(m, ts, ys)
 
+    return loss
+
+
+@pytest.fixture(scope="module")
+def reverse_gradient(tension_loss):
+    return np.asarray(jax.jit(jax.grad(tension_loss))(P0))
+
+
+def test_gradient_with_steps_on_the_outputs_matches_finite_differences(tension_loss,
+                                                                       reverse_gradient):
+    """Step ends on every output time: the configuration in which diffrax 0.7.2's
+    checkpointed reverse pass went wrong on the benchmark riser (docs/theory.md)."""
     # relative step 1e-4: at 1e-5 and 1e-6 the central differences sit on this loss's
     # rounding floor (1.3e-6 and 3.2e-6 off the reverse value, and they move by 1e-6 when
     # the forces change by rounding only; the reverse value does not); at 1e-4 they agree
     # to 5e-8, at 1e-3 to 1e-7 (truncation). Measured 2026-12-16.
-    assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]), step=1e-4)
+    assert_gradient_matches_central_differences(tension_loss, P0, step=1e-4,
+                                                reverse=reverse_gradient)
+
+
+def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradient):
+    """checkpoint="step" stores other residuals but runs the same arithmetic: the same
+    reverse gradient as the default to rounding, and the same loss."""
+    value, grad = jax.jit(jax.value_and_grad(
+        lambda p: tension_loss(p, checkpoint="step")))(P0)
+    rel = np.max(np.abs(np.asarray(grad) - reverse_gradient) / np.abs(reverse_gradient))
+    print(f"per-step vs per-output checkpoint: largest relative difference {rel:.1e}")
+    assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
+    np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
+    assert np.all(np.abs(reverse_gradient) > 0)  # both parameters matter
 
 
 def test_vmapped_batch_equals_single_runs(riser_no_wake):
@@ -115,3 +144,5 @@ def test_bad_arguments_name_the_problem(riser):
         integrate_fixed_step(model, y0, 0.0, 0.01, 2, 2, "dopri5")
     with pytest.raises(ValueError, match="steps_per_output = 0"):
         integrate_fixed_step(model, y0, 0.0, 0.01, 2, 0, "verlet")
+    with pytest.raises(ValueError, match="checkpoint = 'steps'.*'output' or 'step'"):
+        integrate_fixed_step(model, y0, 0.0, 0.01, 2, 2, "verlet", checkpoint="steps")

@@ -10,14 +10,20 @@ step whose ends fall on the output times none of that is needed, so
 ``steps_per_output`` steps between two outputs. Step i runs from t0 + i dt to
 t0 + (i + 1) dt (times from the integer step index, not accumulated).
 
-Reverse mode: the inner loop sits under ``jax.checkpoint``, so the backward pass stores
-the state (and the solver's first-same-as-last rates) at every output and recomputes one
-output interval at a time, holding that interval's step residuals only. Memory is
+Reverse mode, ``checkpoint="output"`` (the default): the inner loop sits under
+``jax.checkpoint``, so the backward pass stores the state (and the solver's
+first-same-as-last rates) at every output and recomputes one output interval at a time,
+holding that interval's step residuals only. Memory is
 O(outputs x state + steps_per_output x residuals), whatever the duration; the cost is one
-extra forward pass. Measured on the benchmark riser (docs/benchmarks.md): the gradient
-costs fewer multiples of the forward time than through diffrax's loop, and the loop is
-free of the checkpoint problem of diffrax 0.7.2 with step ends on the save times
-(docs/theory.md).
+extra forward pass. ``checkpoint="step"`` puts each step under ``jax.checkpoint``
+instead: the forward pass stores the solver's carry at every step (state and rates, about
+9 kB per step at 100 segments with one lift state per segment) and the backward pass
+recomputes one step at a time, with no stacked per-step residuals: measured 0.76-0.85 of
+the default's gradient time on the benchmark riser, at memory O(steps x state)
+(docs/benchmarks.md). Both give the same gradient (the same arithmetic). Measured on the
+benchmark riser: the gradient costs fewer multiples of the forward time than through
+diffrax's loop, and the loop is free of the checkpoint problem of diffrax 0.7.2 with step
+ends on the save times (docs/theory.md).
 """
 
 from __future__ import annotations
@@ -32,6 +38,8 @@ from .model import Model
 from .verlet import VelocityVerlet
 
 FIXED_STEP_SOLVERS = {"verlet": VelocityVerlet, "imex": IMEXNewmark}
+#: What reverse mode stores: the carry at every output, or at every step.
+CHECKPOINT_POLICIES = ("output", "step")
 
 
 def rhs_term() -> diffrax.ODETerm:
@@ -52,6 +60,7 @@ def integrate_fixed_step(
     n_outputs: int,
     steps_per_output: int,
     solver: str = "verlet",
+    checkpoint: str = "output",
 ) -> State:
     """States at t0 + j * steps_per_output * dt, j = 1 .. n_outputs (leading axis), from
     ``y0`` at ``t0`` with ``solver`` ("verlet" or "imex") at the constant step ``dt``.
@@ -59,13 +68,18 @@ def integrate_fixed_step(
     Pure, jittable, vmappable and differentiable in every array of ``model``, ``y0``,
     ``t0`` and ``dt``; ``n_outputs`` and ``steps_per_output`` are static. Like the diffrax
     path it leaves the prescribed entries of the state at their initial values (they are
-    imposed from the end motion wherever the state is used)."""
+    imposed from the end motion wherever the state is used). ``checkpoint`` ("output" or
+    "step", static) chooses what reverse mode stores (module docstring); forward mode and
+    the values do not depend on it."""
     if solver not in FIXED_STEP_SOLVERS:
         raise ValueError(f"solver = {solver!r}: the fixed-step loop takes "
                          f"{', '.join(FIXED_STEP_SOLVERS)}")
     if int(n_outputs) < 1 or int(steps_per_output) < 1:
         raise ValueError(f"n_outputs = {n_outputs} and steps_per_output = "
                          f"{steps_per_output} must be at least 1")
+    if checkpoint not in CHECKPOINT_POLICIES:
+        raise ValueError(f"checkpoint = {checkpoint!r}: the fixed-step loop takes "
+                         f"{' or '.join(repr(c) for c in CHECKPOINT_POLICIES)}")
     term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
     t0 = jnp.asarray(t0, dtype=float)
     dt = jnp.asarray(dt, dtype=float)
@@ -78,12 +92,16 @@ def integrate_fixed_step(
                                           False)
         return (y1, rates1), None
 
-    @jax.checkpoint
+    step = jax.checkpoint(one_step) if checkpoint == "step" else one_step
+
     def one_output(carry, j):
         first = j * steps_per_output
         steps = first + jnp.arange(steps_per_output, dtype=t0.dtype)
-        carry, _ = jax.lax.scan(one_step, carry, steps)
+        carry, _ = jax.lax.scan(step, carry, steps)
         return carry, carry[0]
+
+    if checkpoint == "output":
+        one_output = jax.checkpoint(one_output)
 
     _, ys = jax.lax.scan(one_output, (y0, rates0),
                          jnp.arange(n_outputs, dtype=t0.dtype))
