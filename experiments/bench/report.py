@@ -107,13 +107,30 @@ def markdown(res: dict) -> str:
         out += ["", f"Through diffrax's loop (`RecursiveCheckpointAdjoint`, unrounded step): "
                 f"forward {gd['forward_wall']:.3f} s, gradient {gd['gradient_wall']:.3f} s "
                 f"({gd['ratio']:.2f} x forward)."]
-    gm = res.get("gradient_memory")
-    if gm:
+    gs = res.get("gradient_step_checkpoint")
+    if gs:
+        out += ["", f"Each step under `jax.checkpoint` (`checkpoint=\"step\"`): forward "
+                f"{gs['forward_wall']:.3f} s, gradient {gs['gradient_wall']:.3f} s "
+                f"({gs['ratio']:.2f} x forward)."]
+    for fl in res.get("gradient_floor", []):
+        out += ["", f"Floor of reverse mode through the steps, {fl['segments']} segments: one "
+                f"step {1e6 * fl['forward_step']:.0f} us, its vector-Jacobian product "
+                f"{1e6 * fl['vjp_step']:.0f} us ({fl['vjp_over_forward']:.2f} x): a gradient "
+                f"that recomputes steps costs at least {fl['floor_ratio']:.2f} x the forward, "
+                f"one that kept every step's residuals at least {fl['vjp_over_forward']:.2f} x."]
+    for key, label in (("gradient_memory", "per-output checkpoint"),
+                       ("gradient_memory_loss_remat", "per-output checkpoint, loss forces "
+                        "checkpointed per output"),
+                       ("gradient_memory_step", "per-step checkpoint, loss forces "
+                        "checkpointed per output")):
+        gm = res.get(key)
+        if not gm:
+            continue
         mf, mg = gm.get("memory_forward") or {}, gm.get("memory_gradient") or {}
-        out += ["", f"The memory case, {gm['duration']:g} s at {gm['segments']} segments ({gm['steps']} "
-                f"steps): forward {gm['forward_wall']:.1f} s, gradient {gm['gradient_wall']:.1f} s "
-                f"({gm['ratio']:.2f} x); XLA buffers (temporaries + arguments + outputs) "
-                f"{mf.get('peak_estimate', 0) / 2**20:.0f} MiB forward, "
+        out += ["", f"The memory case ({label}), {gm['duration']:g} s at {gm['segments']} "
+                f"segments ({gm['steps']} steps): forward {gm['forward_wall']:.1f} s, gradient "
+                f"{gm['gradient_wall']:.1f} s ({gm['ratio']:.2f} x); XLA buffers (temporaries + "
+                f"arguments + outputs) {mf.get('peak_estimate', 0) / 2**20:.0f} MiB forward, "
                 f"{mg.get('peak_estimate', 0) / 2**20:.0f} MiB gradient."]
     ds = res.get("duration_scaling")
     if ds:

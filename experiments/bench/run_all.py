@@ -88,9 +88,9 @@ def persistent_cache() -> dict:
                 run_time=out[1]["second"])
 
 
-def gradient_memory(n_segments=100, duration=600.0):
+def gradient_memory(n_segments=100, duration=600.0, **kw):
     """The issue's memory case: the table gradient of a 600 s run at 100 segments."""
-    g = timing.gradient(n_segments, duration, repeats=1, fd=False)
+    g = timing.gradient(n_segments, duration, repeats=1, fd=False, **kw)
     return g
 
 
@@ -174,9 +174,15 @@ def main(argv=None) -> dict:
         res["gradient_imex"] = timing.gradient(50, 5.0, solver="imex")
         # the same gradient through diffrax's loop, for contrast (no FD)
         res["gradient_diffrax"] = timing.gradient(50, 5.0, loop="diffrax", fd=False)
+        # each step under jax.checkpoint (O(steps) memory), and the floor of reverse mode
+        res["gradient_step_checkpoint"] = timing.gradient(50, 5.0, checkpoint="step", fd=False)
+        res["gradient_floor"] = [timing.gradient_floor(n) for n in (50, 100)]
     if "memory" in run:
         print("gradient memory, 600 s at 100 segments ...", flush=True)
         res["gradient_memory"] = gradient_memory()
+        # the loss's forces checkpointed per output, then also each step
+        res["gradient_memory_loss_remat"] = gradient_memory(loss_remat=True)
+        res["gradient_memory_step"] = gradient_memory(checkpoint="step", loss_remat=True)
     if "scaling" in run:
         print("duration scaling ...", flush=True)
         res["duration_scaling"] = timing.duration_scaling(50)

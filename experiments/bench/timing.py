@@ -177,10 +177,23 @@ def single_case(n_segments, duration, solver="verlet", rtol=1e-6, atol=1e-8, rep
     )
 
 
-def _top_tension(model, ts, ys):
-    """Top support force magnitude (N) at the saved states (traceable)."""
-    res = jax.vmap(lambda t, r, v, w: dynamic_results(model, t, r, v, w)["reaction_top"])(
-        ts, ys.position, ys.velocity, ys.lift)
+def _top_tension(model, ts, ys, remat=False):
+    """Top support force magnitude (N) at the saved states (traceable).
+
+    ``remat=True`` evaluates the outputs one after another (``lax.map``), each under
+    ``jax.checkpoint``: reverse mode then keeps the saved states only and recomputes the
+    forces of one output at a time. The default evaluates all outputs at once (``vmap``),
+    whose temporaries alone take 413 MiB at 6000 outputs of 100 segments, and reverse mode
+    holds every output's residuals (docs/benchmarks.md). A ``vmap`` of ``jax.checkpoint``
+    does not help: the recomputation is batched over all outputs again."""
+    def one(t, r, v, w):
+        return dynamic_results(model, t, r, v, w)["reaction_top"]
+
+    args = (ts, ys.position, ys.velocity, ys.lift)
+    if remat:
+        res = jax.lax.map(lambda a: jax.checkpoint(one)(*a), args)
+    else:
+        res = jax.vmap(one)(*args)
     return jnp.sqrt(jnp.sum(res**2, axis=-1))
 
 
@@ -300,7 +313,7 @@ def _memory(compiled):
 
 
 def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=True,
-             loop="fixed"):
+             loop="fixed", checkpoint="output", loss_remat=False):
     """Reverse-mode gradient of the mean top tension w.r.t. every entry of the CD, CL and CM
     tables, against the forward time and against central finite differences (two forward
     runs per entry). Memory: XLA's buffer assignment of the compiled functions
@@ -311,7 +324,9 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     ``loop="diffrax"`` through ``diffeqsolve`` with ``RecursiveCheckpointAdjoint``, at the
     unrounded default step: with step ends on the save times its reverse gradient is wrong
     under the default checkpoints (diffrax 0.7.2, also with its own Heun;
-    docs/benchmarks.md)."""
+    docs/benchmarks.md). ``checkpoint`` is the fixed-step loop's reverse-mode policy
+    (``"output"`` or ``"step"``, :func:`vivjax.fixed_step.integrate_fixed_step`);
+    ``loss_remat`` checkpoints the loss's force evaluation per output (:func:`_top_tension`)."""
     model, y0 = table_model(n_segments)
     output_interval = 0.1
     n_out = int(round(duration / output_interval))
@@ -336,8 +351,9 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
             ys = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
                                 dt0=jnp.asarray(dt), throw=False).ys
         else:
-            ys = integrate_fixed_step(m, y0, 0.0, dt, n_out, k, solver)
-        return jnp.mean(_top_tension(m, ts, ys))
+            ys = integrate_fixed_step(m, y0, 0.0, dt, n_out, k, solver,
+                                      checkpoint=checkpoint)
+        return jnp.mean(_top_tension(m, ts, ys, remat=loss_remat))
 
     p0 = get(model)
     f_loss = eqx.filter_jit(loss)
@@ -355,6 +371,7 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     flat_g = np.concatenate([np.ravel(np.asarray(g)) for g in grad])
     n_par = flat_g.size
     out = dict(segments=n_segments, duration=duration, solver=solver, loop=loop,
+               checkpoint=checkpoint, loss_remat=loss_remat,
                steps=int(steps), step=dt, max_steps=cap, parameters=n_par, loss=float(val),
                forward_wall=fwd_wall, gradient_wall=grad_wall, ratio=grad_wall / fwd_wall,
                forward_first_call=first_fwd, gradient_first_call=first_grad,
@@ -381,6 +398,59 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
                    grad_max_abs_diff_over_max=float(np.max(np.abs(flat_g - fd_vals)) / scale),
                    grad_nonzero=int(np.sum(np.abs(fd_vals) > 1e-9 * scale)))
     return out
+
+
+def gradient_floor(n_segments, solver="verlet", repeats=1000):
+    """What reverse mode through the steps costs at the least: one forward step against
+    the vector-Jacobian product of one step (its recomputation plus the backward pass,
+    w.r.t. the carry and the CD, CL and CM tables), each chained ``repeats`` times in a
+    ``lax.fori_loop`` (no dispatch, no stored residuals). A gradient that recomputes the
+    steps (any checkpointing: memory below every step's residuals) needs the forward run
+    plus one such product per step, at least ``1 + vjp / forward`` times the forward (what
+    the per-step checkpoint approaches); one that kept every step's residuals would still
+    pay ``vjp / forward`` (its forward pass stores what the product recomputes)."""
+    from vivjax.fixed_step import FIXED_STEP_SOLVERS, rhs_term
+
+    model, y0 = table_model(n_segments)
+    dt, _ = fixed_step(model, y0, solver, 0.1)
+    term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
+
+    def get(m):
+        hyd = m.hydrodynamics
+        return hyd.drag_normal.values, hyd.lift.values, hyd.added_mass_normal.values
+
+    def step(p, carry, t):
+        m = eqx.tree_at(get, model, p)
+        y1, _, _, rates1, _ = method.step(term, t, t + dt, carry[0], m, carry[1], False)
+        return y1, rates1
+
+    p0 = get(model)
+    c0 = (y0, method.init(term, 0.0, dt, y0, model))
+
+    @jax.jit
+    def forward(p, c):
+        return jax.lax.fori_loop(0, repeats, lambda i, c: step(p, c, i * dt), c)
+
+    @jax.jit
+    def products(p, c):
+        def body(i, acc):
+            ct, gp = acc
+            _, pull = jax.vjp(lambda p_, c_: step(p_, c_, i * dt), p, c)
+            gpi, ctc = pull(ct)
+            return ctc, jax.tree_util.tree_map(jnp.add, gp, gpi)
+
+        ones = jax.tree_util.tree_map(jnp.ones_like, c)
+        return jax.lax.fori_loop(0, repeats, body,
+                                 (ones, jax.tree_util.tree_map(jnp.zeros_like, p)))
+
+    jax.block_until_ready(forward(p0, c0))
+    jax.block_until_ready(products(p0, c0))
+    t_f, _ = _best(lambda: forward(p0, c0), 5)
+    t_v, _ = _best(lambda: products(p0, c0), 5)
+    return dict(segments=n_segments, solver=solver, forward_step=t_f / repeats,
+                vjp_step=t_v / repeats, vjp_over_forward=t_v / t_f,
+                floor_ratio=1.0 + t_v / t_f, floor_ratio_all_residuals=t_v / t_f,
+                load=_load())
 
 
 def duration_scaling(n_segments=50, durations=(2.0, 5.0, 10.0, 20.0, 40.0), solver="verlet"):

@@ -16,14 +16,15 @@ first-same-as-last rates) at every output and recomputes one output interval at 
 holding that interval's step residuals only. Memory is
 O(outputs x state + steps_per_output x residuals), whatever the duration; the cost is one
 extra forward pass. ``checkpoint="step"`` puts each step under ``jax.checkpoint``
-instead: the forward pass stores the solver's carry at every step (state and rates, about
-9 kB per step at 100 segments with one lift state per segment) and the backward pass
+instead: the forward pass stores the solver's carry at every step (state and rates, 8.4 kB
+per step at 100 segments with one lift state per segment) and the backward pass
 recomputes one step at a time, with no stacked per-step residuals: measured 0.76-0.85 of
-the default's gradient time on the benchmark riser, at memory O(steps x state)
-(docs/benchmarks.md). Both give the same gradient (the same arithmetic). Measured on the
-benchmark riser: the gradient costs fewer multiples of the forward time than through
-diffrax's loop, and the loop is free of the checkpoint problem of diffrax 0.7.2 with step
-ends on the save times (docs/theory.md).
+the default's gradient time on the benchmark riser at 50 segments over 5 s, 0.9-1.0 on
+600 s at 100 segments, at memory O(steps x state) (docs/benchmarks.md). Both give the
+same gradient (the same arithmetic). Measured on the benchmark riser: the gradient costs
+fewer multiples of the forward time than through diffrax's loop, and the loop is free of
+the checkpoint problem of diffrax 0.7.2 with step ends on the save times
+(docs/theory.md).
 """
 
 from __future__ import annotations
