@@ -119,10 +119,10 @@ def markdown(res: dict) -> str:
                 f"that recomputes steps costs at least {fl['floor_ratio']:.2f} x the forward, "
                 f"one that kept every step's residuals at least {fl['vjp_over_forward']:.2f} x."]
     for key, label in (("gradient_memory", "per-output checkpoint"),
-                       ("gradient_memory_loss_remat", "per-output checkpoint, loss forces "
-                        "checkpointed per output"),
-                       ("gradient_memory_step", "per-step checkpoint, loss forces "
-                        "checkpointed per output")):
+                       ("gradient_memory_loss_remat", "per-output checkpoint, the loss's "
+                        "forces one output at a time under jax.checkpoint"),
+                       ("gradient_memory_step", "per-step checkpoint, the loss's forces "
+                        "one output at a time under jax.checkpoint")):
         gm = res.get(key)
         if not gm:
             continue

@@ -180,7 +180,7 @@ def main(argv=None) -> dict:
     if "memory" in run:
         print("gradient memory, 600 s at 100 segments ...", flush=True)
         res["gradient_memory"] = gradient_memory()
-        # the loss's forces checkpointed per output, then also each step
+        # the loss's forces one output at a time under jax.checkpoint, then also each step
         res["gradient_memory_loss_remat"] = gradient_memory(loss_remat=True)
         res["gradient_memory_step"] = gradient_memory(checkpoint="step", loss_remat=True)
     if "scaling" in run:
