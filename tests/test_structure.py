@@ -69,13 +69,13 @@ def test_structural_forces_are_the_energy_gradients(ends, tension_only, segments
         elastic = -jax.grad(strain_energy, argnums=1)(model, r)
         damping = damping_forces(model, r, v)  # -jax.grad of the dissipation, jvp inside
         scale = float(jnp.max(jnp.abs(elastic)))
+        assert scale > 1.0  # the elastic forces are not trivially zero (N)
         np.testing.assert_allclose(structural_forces(model, r), elastic, rtol=0,
                                    atol=1e-12 * scale)
         np.testing.assert_allclose(structural_forces(model, r, v), elastic + damping, rtol=0,
                                    atol=1e-12 * scale)
         # the damping part is far above round-off, so it is checked too
         assert float(jnp.max(jnp.abs(damping))) > 1e-6 * scale
-        assert scale > 0
 
 
 def test_structural_forces_derivative_matches_energy_hessian():

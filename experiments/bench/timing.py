@@ -302,6 +302,12 @@ def table_model(n_segments, current_speed=1.0):
     return model, initial_state(model, jnp.asarray(st.position))
 
 
+def _table_values(m):
+    """The gradient benchmarks' parameters: the CD, CL and CM tables' values."""
+    hyd = m.hydrodynamics
+    return hyd.drag_normal.values, hyd.lift.values, hyd.added_mass_normal.values
+
+
 def _memory(compiled):
     m = compiled.memory_analysis()
     if m is None:
@@ -326,7 +332,8 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     under the default checkpoints (diffrax 0.7.2, also with its own Heun;
     docs/benchmarks.md). ``checkpoint`` is the fixed-step loop's reverse-mode policy
     (``"output"`` or ``"step"``, :func:`vivjax.fixed_step.integrate_fixed_step`);
-    ``loss_remat`` checkpoints the loss's force evaluation per output (:func:`_top_tension`)."""
+    ``loss_remat`` evaluates the loss's forces one output at a time under
+    ``jax.checkpoint`` (:func:`_top_tension`)."""
     model, y0 = table_model(n_segments)
     output_interval = 0.1
     n_out = int(round(duration / output_interval))
@@ -341,12 +348,8 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     else:
         cap = steps = n_out * k
 
-    def get(m):
-        hyd = m.hydrodynamics
-        return hyd.drag_normal.values, hyd.lift.values, hyd.added_mass_normal.values
-
     def loss(p, model, y0):
-        m = eqx.tree_at(get, model, p)
+        m = eqx.tree_at(_table_values, model, p)
         if loop == "diffrax":
             ys = solve_dynamics(m, y0, 0.0, ts[-1], ts, solver=solver, max_steps=cap,
                                 dt0=jnp.asarray(dt), throw=False).ys
@@ -355,7 +358,7 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
                                       checkpoint=checkpoint)
         return jnp.mean(_top_tension(m, ts, ys, remat=loss_remat))
 
-    p0 = get(model)
+    p0 = _table_values(model)
     f_loss = eqx.filter_jit(loss)
     g_loss = eqx.filter_jit(jax.value_and_grad(loss))
     t = time.perf_counter()
@@ -415,16 +418,12 @@ def gradient_floor(n_segments, solver="verlet", repeats=1000):
     dt, _ = fixed_step(model, y0, solver, 0.1)
     term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
 
-    def get(m):
-        hyd = m.hydrodynamics
-        return hyd.drag_normal.values, hyd.lift.values, hyd.added_mass_normal.values
-
     def step(p, carry, t):
-        m = eqx.tree_at(get, model, p)
+        m = eqx.tree_at(_table_values, model, p)
         y1, _, _, rates1, _ = method.step(term, t, t + dt, carry[0], m, carry[1], False)
         return y1, rates1
 
-    p0 = get(model)
+    p0 = _table_values(model)
     c0 = (y0, method.init(term, 0.0, dt, y0, model))
 
     @jax.jit
@@ -449,8 +448,7 @@ def gradient_floor(n_segments, solver="verlet", repeats=1000):
     t_v, _ = _best(lambda: products(p0, c0), 5)
     return dict(segments=n_segments, solver=solver, forward_step=t_f / repeats,
                 vjp_step=t_v / repeats, vjp_over_forward=t_v / t_f,
-                floor_ratio=1.0 + t_v / t_f, floor_ratio_all_residuals=t_v / t_f,
-                load=_load())
+                floor_ratio=1.0 + t_v / t_f, load=_load())
 
 
 def duration_scaling(n_segments=50, durations=(2.0, 5.0, 10.0, 20.0, 40.0), solver="verlet"):
