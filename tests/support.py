@@ -40,17 +40,24 @@ def mean_top_tension(model, ts, ys):
     return jnp.mean(jnp.linalg.norm(res["reaction_top"], axis=-1))
 
 
-def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5, reverse=None):
+def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5, reverse=None,
+                                                extrapolate=False):
     """Reverse-mode gradient of ``loss`` at ``p`` (or the given ``reverse``) against central
     differences with a relative step ``step``, entry by entry; every entry must be
-    non-zero. Returns it."""
+    non-zero. ``extrapolate``: Richardson's extrapolation of the central differences at
+    h and 2h, (4 D(h) - D(2h)) / 3, which removes their O(h^2) error, for a loss whose
+    rounding floor sits above the truncation error of any one step. Returns it."""
     grad = eqx.filter_jit(jax.grad(loss))(p) if reverse is None else jnp.asarray(reverse)
     f = eqx.filter_jit(loss)
+
+    def central(i, h):
+        e = jnp.zeros_like(p).at[i].set(h)
+        return float((f(p + e) - f(p - e)) / (2 * h))
+
     for i in range(p.shape[0]):
         h = step * float(p[i])
-        e = jnp.zeros_like(p).at[i].set(h)
-        fd = (f(p + e) - f(p - e)) / (2 * h)
-        print(f"parameter {i}: reverse {float(grad[i]):.8g}, central differences {float(fd):.8g}")
-        assert float(grad[i]) == pytest.approx(float(fd), rel=rel), i
+        fd = (4.0 * central(i, h) - central(i, 2 * h)) / 3.0 if extrapolate else central(i, h)
+        print(f"parameter {i}: reverse {float(grad[i]):.8g}, central differences {fd:.8g}")
+        assert float(grad[i]) == pytest.approx(fd, rel=rel), i
     assert float(jnp.min(jnp.abs(grad))) > 0
     return grad

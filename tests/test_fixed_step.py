@@ -12,6 +12,7 @@ from vivjax.fixed_step import integrate_fixed_step
 from vivjax.imex import default_time_step
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
+from vivjax.tables import CoefficientTable
 from vivjax.verlet import stable_time_step
 
 from cases import WAKE, forced_riser
@@ -119,6 +120,31 @@ def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradi
     assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
     np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
     assert np.all(np.abs(reverse_gradient) > 0)  # both parameters matter
+
+
+CD_RE = jnp.asarray([5.0e4, 1.5e5, 3.0e5, 6.0e5, 1.2e6])
+CD_TABLE = jnp.asarray([1.2, 1.1, 0.9, 0.6, 0.7])
+
+
+def test_gradient_through_a_drag_table_matches_finite_differences(riser):
+    """CD as a table on Re (PCHIP, what calibration fits): the reverse gradient through the
+    loop w.r.t. every table entry matches central differences.
+
+    Extrapolated differences at a relative step of 1e-3: the smallest entry (CD at the
+    lowest Re, 40 N per unit CD against 3700 for the largest) sits on this loss's
+    rounding floor at 1e-4 (5e-6 off the reverse value), and single differences at 1e-2
+    and 1e-3 are 1e-3 and 1.1e-5 off, the O(h^2) truncation (measured 2026-12-16)."""
+    model, y0 = riser
+    dt, k = _steps(model, y0, "verlet")
+    ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
+
+    def loss(values):
+        table = CoefficientTable(("reynolds",), (CD_RE,), values, "test", "drag_normal")
+        m = eqx.tree_at(lambda m: m.hydrodynamics.drag_normal, model, table)
+        ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet")
+        return mean_top_tension(m, ts, ys)
+
+    assert_gradient_matches_central_differences(loss, CD_TABLE, step=1e-3, extrapolate=True)
 
 
 def test_vmapped_batch_equals_single_runs(riser_no_wake):
