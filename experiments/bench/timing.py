@@ -403,15 +403,12 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     return out
 
 
-def gradient_floor(n_segments, solver="verlet", repeats=1000):
-    """What reverse mode through the steps costs at the least: one forward step against
-    the vector-Jacobian product of one step (its recomputation plus the backward pass,
-    w.r.t. the carry and the CD, CL and CM tables), each chained ``repeats`` times in a
-    ``lax.fori_loop`` (no dispatch, no stored residuals). A gradient that recomputes the
-    steps (any checkpointing: memory below every step's residuals) needs the forward run
-    plus one such product per step, at least ``1 + vjp / forward`` times the forward (what
-    the per-step checkpoint approaches); one that kept every step's residuals would still
-    pay ``vjp / forward`` (its forward pass stores what the product recomputes)."""
+def step_loops(n_segments, solver="verlet", repeats=1000):
+    """Jitted ``forward(p, c)``: one step chained ``repeats`` times in a ``lax.fori_loop``;
+    ``products(p, c)``: the vector-Jacobian product of one step (its recomputation plus
+    the backward pass, w.r.t. the carry and the CD, CL and CM tables) chained the same way
+    (no dispatch, no stored residuals). Returns them with the tables' values ``p0`` and
+    the carry ``c0`` (state and first-same-as-last rates) of the benchmark riser."""
     from vivjax.fixed_step import FIXED_STEP_SOLVERS, rhs_term
 
     model, y0 = table_model(n_segments)
@@ -442,6 +439,18 @@ def gradient_floor(n_segments, solver="verlet", repeats=1000):
         return jax.lax.fori_loop(0, repeats, body,
                                  (ones, jax.tree_util.tree_map(jnp.zeros_like, p)))
 
+    return forward, products, p0, c0
+
+
+def gradient_floor(n_segments, solver="verlet", repeats=1000):
+    """What reverse mode through the steps costs at the least: one forward step against
+    the vector-Jacobian product of one step (:func:`step_loops`). A gradient that
+    recomputes the steps (any checkpointing: memory below every step's residuals) needs
+    the forward run plus one such product per step, at least ``1 + vjp / forward`` times
+    the forward (what the per-step checkpoint approaches); one that kept every step's
+    residuals would still pay ``vjp / forward`` (its forward pass stores what the product
+    recomputes)."""
+    forward, products, p0, c0 = step_loops(n_segments, solver, repeats)
     jax.block_until_ready(forward(p0, c0))
     jax.block_until_ready(products(p0, c0))
     t_f, _ = _best(lambda: forward(p0, c0), 5)
