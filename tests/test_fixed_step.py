@@ -21,7 +21,6 @@ from support import (
     mean_top_tension,
     model_from,
     straight,
-    with_cd_cm,
 )
 
 OUTPUT = 0.1  # s
@@ -75,18 +74,27 @@ def test_same_trajectory_as_the_diffrax_loop(riser, riser_no_wake, solver):
     assert lift < 1e-9 * max(float(jnp.max(jnp.abs(ref.lift), initial=0.0)), 1.0)
 
 
-P0 = jnp.asarray([1.1, 0.9])  # CD, CM
+# CD as a table on Re (PCHIP, what calibration fits) and a constant CM
+CD_RE = jnp.asarray([5.0e4, 1.5e5, 3.0e5, 6.0e5, 1.2e6])
+P0 = jnp.asarray([1.2, 1.1, 0.9, 0.6, 0.7, 0.9])  # the CD table's values, CM
+
+
+def with_cd_table_cm(model, p):
+    table = CoefficientTable(("reynolds",), (CD_RE,), p[:-1], "test", "drag_normal")
+    return eqx.tree_at(lambda m: (m.hydrodynamics.drag_normal,
+                                  m.hydrodynamics.added_mass_normal.value), model,
+                       (table, p[-1]))
 
 
 @pytest.fixture(scope="module")
 def tension_loss(riser):
-    """Mean top tension over the outputs against (CD, CM), for a checkpoint policy."""
+    """Mean top tension over the outputs against P0, for a checkpoint policy."""
     model, y0 = riser
     dt, k = _steps(model, y0, "verlet")
     ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
 
     def loss(p, checkpoint="output"):
-        m = with_cd_cm(model, p)
+        m = with_cd_table_cm(model, p)
         ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet", checkpoint=checkpoint)
         return mean_top_tension(m, ts, ys)
 
@@ -101,13 +109,16 @@ def reverse_gradient(tension_loss):
 def test_gradient_with_steps_on_the_outputs_matches_finite_differences(tension_loss,
                                                                        reverse_gradient):
     """Step ends on every output time: the configuration in which diffrax 0.7.2's
-    checkpointed reverse pass went wrong on the benchmark riser (docs/theory.md)."""
-    # relative step 1e-4: at 1e-5 and 1e-6 the central differences sit on this loss's
-    # rounding floor (1.3e-6 and 3.2e-6 off the reverse value, and they move by 1e-6 when
-    # the forces change by rounding only; the reverse value does not); at 1e-4 they agree
-    # to 5e-8, at 1e-3 to 1e-7 (truncation). Measured 2026-12-16.
-    assert_gradient_matches_central_differences(tension_loss, P0, step=1e-4,
-                                                reverse=reverse_gradient)
+    checkpointed reverse pass went wrong on the benchmark riser (docs/theory.md). The
+    reverse gradient w.r.t. every entry of the CD table and CM matches central
+    differences.
+
+    Richardson-extrapolated differences at a relative step of 1e-3: the smallest entry
+    (CD at the lowest Re, 40 N per unit CD against 3700 for the largest) sits on this
+    loss's rounding floor at 1e-4 (5e-6 off the reverse value), and single differences at
+    1e-2 and 1e-3 are 1e-3 and 1.1e-5 off, the O(h^2) truncation (measured 2026-12-16)."""
+    assert_gradient_matches_central_differences(tension_loss, P0, step=1e-3,
+                                                reverse=reverse_gradient, extrapolate=True)
 
 
 def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradient):
@@ -119,32 +130,7 @@ def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradi
     print(f"per-step vs per-output checkpoint: largest relative difference {rel:.1e}")
     assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
     np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
-    assert np.all(np.abs(reverse_gradient) > 0)  # both parameters matter
-
-
-CD_RE = jnp.asarray([5.0e4, 1.5e5, 3.0e5, 6.0e5, 1.2e6])
-CD_TABLE = jnp.asarray([1.2, 1.1, 0.9, 0.6, 0.7])
-
-
-def test_gradient_through_a_drag_table_matches_finite_differences(riser):
-    """CD as a table on Re (PCHIP, what calibration fits): the reverse gradient through the
-    loop w.r.t. every table entry matches central differences.
-
-    Extrapolated differences at a relative step of 1e-3: the smallest entry (CD at the
-    lowest Re, 40 N per unit CD against 3700 for the largest) sits on this loss's
-    rounding floor at 1e-4 (5e-6 off the reverse value), and single differences at 1e-2
-    and 1e-3 are 1e-3 and 1.1e-5 off, the O(h^2) truncation (measured 2026-12-16)."""
-    model, y0 = riser
-    dt, k = _steps(model, y0, "verlet")
-    ts = OUTPUT * jnp.arange(1.0, N_OUT + 1.0)
-
-    def loss(values):
-        table = CoefficientTable(("reynolds",), (CD_RE,), values, "test", "drag_normal")
-        m = eqx.tree_at(lambda m: m.hydrodynamics.drag_normal, model, table)
-        ys = integrate_fixed_step(m, y0, 0.0, dt, N_OUT, k, "verlet")
-        return mean_top_tension(m, ts, ys)
-
-    assert_gradient_matches_central_differences(loss, CD_TABLE, step=1e-3, extrapolate=True)
+    assert np.all(np.abs(reverse_gradient) > 0)  # every parameter matters
 
 
 def test_vmapped_batch_equals_single_runs(riser_no_wake):
