@@ -45,8 +45,9 @@ def assert_gradient_matches_central_differences(loss, p, rel=1e-6, step=1e-5, re
     """Reverse-mode gradient of ``loss`` at ``p`` (or the given ``reverse``) against central
     differences with a relative step ``step``, entry by entry; every entry must be
     non-zero. ``extrapolate``: Richardson's extrapolation of the central differences at
-    h and 2h, (4 D(h) - D(2h)) / 3, which removes their O(h^2) error, for a loss whose
-    rounding floor sits above the truncation error of any one step. Returns it."""
+    h and 2h, (4 D(h) - D(2h)) / 3, which removes their O(h^2) error: for a loss on which
+    a step small enough for the truncation error is already on the rounding floor.
+    Returns it."""
     grad = eqx.filter_jit(jax.grad(loss))(p) if reverse is None else jnp.asarray(reverse)
     f = eqx.filter_jit(loss)
 
