@@ -78,7 +78,9 @@ def _source_of_kernels(hlo: str):
             name = files[loc["file_name_id"]]
             if "/vivjax/" in name or "interpax" in name:
                 return f"{name.split('/')[-1]}:{funcs[loc['function_name_id']]}:{loc['line']}"
-            frame = frames[frame]["parent_frame_id"] - 1  # printed one-based, 0 = none
+            # the text gives the parent's id plus one (0: none); inferred, not documented:
+            # frame 1 would otherwise be its own parent
+            frame = frames[frame]["parent_frame_id"] - 1
         return "(outside vivjax)"
 
     # each computation's ROOT metadata, for kernels whose own line carries none (a fusion
