@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.fixed_step import integrate_fixed_step
+from vivjax.fixed_step import BLOCK_STEPS, integrate_fixed_step
 from vivjax.imex import default_time_step
 from vivjax.simulate import initial_state, solve_dynamics
 from vivjax.statics import solve_statics
@@ -133,6 +133,59 @@ def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradi
     assert np.all(np.abs(reverse_gradient) > 0)  # every parameter matters
 
 
+def test_batched_reverse_pass_gives_the_same_gradient(tension_loss, reverse_gradient):
+    """checkpoint="batched" (the reverse pass written in vivjax.fixed_step, steps
+    linearised in vmapped blocks; this riser carries the wake oscillator's stiff part in
+    the solver state) against JAX's own reverse pass: the same loss and gradient to
+    rounding."""
+    value, grad = jax.jit(jax.value_and_grad(
+        lambda p: tension_loss(p, checkpoint="batched")))(P0)
+    rel = np.max(np.abs(np.asarray(grad) - reverse_gradient) / np.abs(reverse_gradient))
+    print(f"batched vs per-output checkpoint: largest relative difference {rel:.1e}")
+    assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
+    np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
+
+
+@pytest.mark.slow  # two more compiles (about 90 s on 2 cores): kept out of CI's budget
+def test_batched_reverse_pass_in_every_argument(riser_no_wake):
+    """The batched reverse pass w.r.t. every floating-point array of the model, the initial
+    state, t0 and dt at once (IMEX, 5 outputs of 2 steps: one block of
+    ``BLOCK_STEPS`` = 8 and a shorter last block): the reverse directional derivative
+    g . v along a random relative direction v against Richardson-extrapolated central
+    differences of the loss along v."""
+    model, y0 = riser_no_wake
+    dt, k = _steps(model, y0, "imex")
+    assert k == 2 and (5 * k) % BLOCK_STEPS
+    args = (model, y0, jnp.asarray(0.3), jnp.asarray(dt))
+
+    def loss(a):
+        m, y, t0, h = a
+        ys = integrate_fixed_step(m, y, t0, h, 5, k, "imex", checkpoint="batched")
+        return (jnp.sum(ys.position[:, :, 0] ** 2) + jnp.sum(ys.velocity ** 2)
+                + jnp.mean(ys.position[:, :, 2]))
+
+    diff, static = eqx.partition(args, eqx.is_inexact_array)
+    leaves, tree = jax.tree_util.tree_flatten(diff)
+    keys = jax.random.split(jax.random.PRNGKey(7), len(leaves))
+    direction = jax.tree_util.tree_unflatten(tree, [
+        x * jax.random.uniform(kk, x.shape, minval=-1.0, maxval=1.0)
+        for x, kk in zip(leaves, keys, strict=True)])
+    grad = eqx.filter_jit(eqx.filter_grad(loss))(args)
+    reverse = sum(float(jnp.vdot(g, v)) for g, v in zip(
+        jax.tree_util.tree_leaves(grad), jax.tree_util.tree_leaves(direction), strict=True))
+    f = eqx.filter_jit(lambda e: loss(eqx.combine(
+        jax.tree_util.tree_map(lambda x, v: x + e * v, diff, direction), static)))
+    h = 1e-5
+
+    def central(h):
+        return (float(f(jnp.asarray(h))) - float(f(jnp.asarray(-h)))) / (2 * h)
+
+    fd = (4.0 * central(h) - central(2 * h)) / 3.0
+    print(f"{len(leaves)} arrays: reverse {reverse:.10g}, central differences {fd:.10g}")
+    assert abs(reverse) > 0
+    assert reverse == pytest.approx(fd, rel=1e-7)
+
+
 def test_vmapped_batch_equals_single_runs(riser_no_wake):
     model, y0 = riser_no_wake
     dt, k = _steps(model, y0, "imex")
@@ -156,5 +209,5 @@ def test_bad_arguments_name_the_problem(riser):
         integrate_fixed_step(model, y0, 0.0, 0.01, 2, 2, "dopri5")
     with pytest.raises(ValueError, match="steps_per_output = 0"):
         integrate_fixed_step(model, y0, 0.0, 0.01, 2, 0, "verlet")
-    with pytest.raises(ValueError, match="checkpoint = 'steps'.*'output' or 'step'"):
+    with pytest.raises(ValueError, match="checkpoint = 'steps'.*'output', 'step' or 'batched'"):
         integrate_fixed_step(model, y0, 0.0, 0.01, 2, 2, "verlet", checkpoint="steps")

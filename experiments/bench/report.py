@@ -112,8 +112,14 @@ def markdown(res: dict) -> str:
         out += ["", f"Each step under `jax.checkpoint` (`checkpoint=\"step\"`): forward "
                 f"{gs['forward_wall']:.3f} s, gradient {gs['gradient_wall']:.3f} s "
                 f"({gs['ratio']:.2f} x forward)."]
+    gb = res.get("gradient_batched")
+    if gb:
+        out += ["", f"Steps linearised in vmapped blocks (`checkpoint=\"batched\"`): forward "
+                f"{gb['forward_wall']:.3f} s, gradient {gb['gradient_wall']:.3f} s "
+                f"({gb['ratio']:.2f} x forward)."]
     for fl in res.get("gradient_floor", []):
-        out += ["", f"Floor of reverse mode through the steps, {fl['segments']} segments: one "
+        out += ["", f"Floor of reverse mode through the steps one at a time, "
+                f"{fl['segments']} segments: one "
                 f"step {1e6 * fl['forward_step']:.0f} us, its vector-Jacobian product "
                 f"{1e6 * fl['vjp_step']:.0f} us ({fl['vjp_over_forward']:.2f} x): a gradient "
                 f"that recomputes steps costs at least {fl['floor_ratio']:.2f} x the forward, "
@@ -122,7 +128,9 @@ def markdown(res: dict) -> str:
                        ("gradient_memory_loss_remat", "per-output checkpoint, the loss's "
                         "forces one output at a time under jax.checkpoint"),
                        ("gradient_memory_step", "per-step checkpoint, the loss's forces "
-                        "one output at a time under jax.checkpoint")):
+                        "one output at a time under jax.checkpoint"),
+                       ("gradient_memory_batched", "every step's carry stored, steps "
+                        "linearised in blocks, the loss's forces one output at a time")):
         gm = res.get(key)
         if not gm:
             continue

@@ -176,6 +176,8 @@ def main(argv=None) -> dict:
         res["gradient_diffrax"] = timing.gradient(50, 5.0, loop="diffrax", fd=False)
         # each step under jax.checkpoint (O(steps) memory), and the floor of reverse mode
         res["gradient_step_checkpoint"] = timing.gradient(50, 5.0, checkpoint="step", fd=False)
+        # the reverse pass that linearises blocks of steps together (vivjax.fixed_step)
+        res["gradient_batched"] = timing.gradient(50, 5.0, checkpoint="batched", fd=False)
         res["gradient_floor"] = [timing.gradient_floor(n) for n in (50, 100)]
     if "memory" in run:
         print("gradient memory, 600 s at 100 segments ...", flush=True)
@@ -183,6 +185,8 @@ def main(argv=None) -> dict:
         # the loss's forces one output at a time under jax.checkpoint, then also each step
         res["gradient_memory_loss_remat"] = gradient_memory(loss_remat=True)
         res["gradient_memory_step"] = gradient_memory(checkpoint="step", loss_remat=True)
+        # the target's configuration: every step's carry stored, steps linearised in blocks
+        res["gradient_memory_batched"] = gradient_memory(checkpoint="batched", loss_remat=True)
     if "scaling" in run:
         print("duration scaling ...", flush=True)
         res["duration_scaling"] = timing.duration_scaling(50)

@@ -331,7 +331,7 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     unrounded default step: with step ends on the save times its reverse gradient is wrong
     under the default checkpoints (diffrax 0.7.2, also with its own Heun;
     docs/benchmarks.md). ``checkpoint`` is the fixed-step loop's reverse-mode policy
-    (``"output"`` or ``"step"``, :func:`vivjax.fixed_step.integrate_fixed_step`);
+    (``"output"``, ``"step"`` or ``"batched"``, :func:`vivjax.fixed_step.integrate_fixed_step`);
     ``loss_remat`` evaluates the loss's forces one output at a time under
     ``jax.checkpoint`` (:func:`_top_tension`)."""
     model, y0 = table_model(n_segments)
