@@ -121,29 +121,21 @@ def test_gradient_with_steps_on_the_outputs_matches_finite_differences(tension_l
                                                 reverse=reverse_gradient, extrapolate=True)
 
 
-def test_per_step_checkpoint_gives_the_same_gradient(tension_loss, reverse_gradient):
-    """checkpoint="step" stores other residuals but runs the same arithmetic: the same
-    reverse gradient as the default to rounding, and the same loss."""
+@pytest.mark.parametrize("checkpoint", ["step", "batched"])
+def test_other_checkpoint_policies_give_the_same_gradient(tension_loss, reverse_gradient,
+                                                          checkpoint):
+    """checkpoint="step" stores other residuals but runs the same arithmetic;
+    "batched" runs the reverse pass written in vivjax.fixed_step (steps linearised in
+    vmapped blocks; this riser carries the wake oscillator's stiff part in the solver
+    state). Both: the same reverse gradient as the default to rounding, and the same
+    loss."""
     value, grad = jax.jit(jax.value_and_grad(
-        lambda p: tension_loss(p, checkpoint="step")))(P0)
+        lambda p: tension_loss(p, checkpoint=checkpoint)))(P0)
     rel = np.max(np.abs(np.asarray(grad) - reverse_gradient) / np.abs(reverse_gradient))
-    print(f"per-step vs per-output checkpoint: largest relative difference {rel:.1e}")
+    print(f"{checkpoint} vs per-output checkpoint: largest relative difference {rel:.1e}")
     assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
     np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
     assert np.all(np.abs(reverse_gradient) > 0)  # every parameter matters
-
-
-def test_batched_reverse_pass_gives_the_same_gradient(tension_loss, reverse_gradient):
-    """checkpoint="batched" (the reverse pass written in vivjax.fixed_step, steps
-    linearised in vmapped blocks; this riser carries the wake oscillator's stiff part in
-    the solver state) against JAX's own reverse pass: the same loss and gradient to
-    rounding."""
-    value, grad = jax.jit(jax.value_and_grad(
-        lambda p: tension_loss(p, checkpoint="batched")))(P0)
-    rel = np.max(np.abs(np.asarray(grad) - reverse_gradient) / np.abs(reverse_gradient))
-    print(f"batched vs per-output checkpoint: largest relative difference {rel:.1e}")
-    assert float(value) == pytest.approx(float(tension_loss(P0)), rel=1e-13)
-    np.testing.assert_allclose(np.asarray(grad), reverse_gradient, rtol=1e-11, atol=0)
 
 
 @pytest.mark.slow  # two more compiles (about 90 s on 2 cores): kept out of CI's budget
