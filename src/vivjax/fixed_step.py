@@ -106,26 +106,8 @@ def integrate_fixed_step(
     if checkpoint == "batched":
         return _integrate_batched((model, y0, t0, dt), int(n_outputs), int(steps_per_output),
                                   solver)
-    term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
-    rates0 = method.init(term, t0, t0 + dt, y0, model)
-
-    def one_step(carry, i):
-        return _step(method, term, model, t0, dt, carry, i), None
-
-    step = jax.checkpoint(one_step) if checkpoint == "step" else one_step
-
-    def one_output(carry, j):
-        first = j * steps_per_output
-        steps = first + jnp.arange(steps_per_output, dtype=t0.dtype)
-        carry, _ = jax.lax.scan(step, carry, steps)
-        return carry, carry[0]
-
-    if checkpoint == "output":
-        one_output = jax.checkpoint(one_output)
-
-    _, ys = jax.lax.scan(one_output, (y0, rates0),
-                         jnp.arange(n_outputs, dtype=t0.dtype))
-    return ys
+    return _run((model, y0, t0, dt), int(n_outputs), int(steps_per_output), solver,
+                checkpoint)[0]
 
 
 def _step(method, term, model, t0, dt, carry, i):
@@ -137,20 +119,27 @@ def _step(method, term, model, t0, dt, carry, i):
     return y1, rates1
 
 
-def _run(args, n_outputs, steps_per_output, solver, keep):
-    """The forward loop of ``checkpoint="batched"``: the output states and, with ``keep``,
-    the carry before every step, stacked (n_outputs * steps_per_output, ...)."""
+def _run(args, n_outputs, steps_per_output, solver, policy):
+    """The loop: the output states, and the carry before every step stacked
+    (n_outputs * steps_per_output, ...) when ``policy`` is "keep" (the forward pass of
+    ``checkpoint="batched"``; None otherwise). "output" and "step" put the output interval
+    or the step under ``jax.checkpoint``; "plain" neither."""
     model, y0, t0, dt = args
     term, method = rhs_term(), FIXED_STEP_SOLVERS[solver]()
+    keep = policy == "keep"
 
     def one_step(carry, i):
         return _step(method, term, model, t0, dt, carry, i), carry if keep else None
 
+    step = jax.checkpoint(one_step) if policy == "step" else one_step
+
     def one_output(carry, j):
         steps = j * steps_per_output + jnp.arange(steps_per_output, dtype=t0.dtype)
-        carry, before = jax.lax.scan(one_step, carry, steps)
+        carry, before = jax.lax.scan(step, carry, steps)
         return carry, (carry[0], before)
 
+    if policy == "output":
+        one_output = jax.checkpoint(one_output)
     carry = (y0, method.init(term, t0, t0 + dt, y0, model))
     _, (ys, before) = jax.lax.scan(one_output, carry, jnp.arange(n_outputs, dtype=t0.dtype))
     n_steps = n_outputs * steps_per_output
@@ -161,12 +150,12 @@ def _run(args, n_outputs, steps_per_output, solver, keep):
 def _integrate_batched(args, n_outputs, steps_per_output, solver):
     """``integrate_fixed_step`` with ``args = (model, y0, t0, dt)`` and the reverse pass
     of ``checkpoint="batched"`` (module docstring)."""
-    return _run(args, n_outputs, steps_per_output, solver, keep=False)[0]
+    return _run(args, n_outputs, steps_per_output, solver, "plain")[0]
 
 
 @_integrate_batched.def_fwd
 def _integrate_batched_fwd(perturbed, args, n_outputs, steps_per_output, solver):
-    return _run(args, n_outputs, steps_per_output, solver, keep=True)
+    return _run(args, n_outputs, steps_per_output, solver, "keep")
 
 
 @_integrate_batched.def_bwd
