@@ -32,8 +32,11 @@ carry at every step, as ``"step"`` does. The backward pass takes the steps in bl
 ``BLOCK_STEPS``: it linearises all steps of a block at once (``jax.vmap`` of ``jax.vjp``
 over their stored carries; every step's linearisation point is known after the forward
 pass, only the cotangent is sequential), then applies the block's transposed steps one
-after another. The linearisation, most of a step's reverse-mode cost, thus runs on arrays a
-block wide in one set of kernels instead of one step's small arrays per kernel. Measured on
+after another. The linearisation, most of a step's reverse-mode cost when the steps are
+differentiated one at a time (195 of 315 us at 100 segments), thus runs on arrays a block
+wide in one set of kernels instead of one step's small arrays per kernel; what remains is
+the sequential transposes, about three quarters of this pass's kernel time (178 kernels a
+step; docs/benchmarks.md, eighth session). Measured on
 the benchmark riser at 100 segments, paired in one process (docs/benchmarks.md): 0.64 of
 the gradient time of ``"step"`` over 30 s, 0.57-0.68 of the default's over 30 and 600 s,
 the same gradient to rounding (1e-10 of its largest entry after 5400 steps). Reverse mode
