@@ -147,10 +147,12 @@ def main(argv=None) -> dict:
     batch_sizes = [8] if args.quick else [8, 64, 256]
     run = set(only) if only else set(SECTIONS) - ({"memory", "scaling", "implicit"}
                                                   if args.quick else set())
-    if only:
+    if only and Path(args.out).exists():
         res = json.loads(Path(args.out).read_text())
         res.setdefault("remeasured", []).append(dict(sections=only, **machine(),
                                                      load=list(os.getloadavg())))
+    elif only:  # a new file: only the sections asked for
+        res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
     else:
         res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
     if "parity" in run:
