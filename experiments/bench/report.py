@@ -150,6 +150,10 @@ def markdown(res: dict) -> str:
                 f"{gm['gradient_wall']:.1f} s ({gm['ratio']:.2f} x); XLA buffers (temporaries + "
                 f"arguments + outputs) {mf.get('peak_estimate', 0) / 2**20:.0f} MiB forward, "
                 f"{mg.get('peak_estimate', 0) / 2**20:.0f} MiB gradient."]
+        if "paired_ratio_median" in gm:
+            lo, hi = gm["paired_ratio_range"]
+            out[-1] += (f" Forward and gradient alternated {len(gm['paired_ratios'])} rounds: "
+                        f"median ratio {gm['paired_ratio_median']:.2f} x ({lo:.2f}-{hi:.2f}).")
     ds = res.get("duration_scaling")
     if ds:
         out += ["", "Cost per simulated second against the duration, 50 segments, Verlet: " +

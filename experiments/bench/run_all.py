@@ -188,7 +188,8 @@ def main(argv=None) -> dict:
         res["gradient_memory_loss_remat"] = gradient_memory(loss_remat=True)
         res["gradient_memory_step"] = gradient_memory(checkpoint="step", loss_remat=True)
         # the target's configuration: every step's carry stored, steps linearised in blocks
-        res["gradient_memory_batched"] = gradient_memory(checkpoint="batched", loss_remat=True)
+        res["gradient_memory_batched"] = gradient_memory(checkpoint="batched", loss_remat=True,
+                                                         paired_rounds=4)
     if "scaling" in run:
         print("duration scaling ...", flush=True)
         res["duration_scaling"] = timing.duration_scaling(50)

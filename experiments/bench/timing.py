@@ -319,7 +319,7 @@ def _memory(compiled):
 
 
 def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=True,
-             loop="fixed", checkpoint="output", loss_remat=False):
+             loop="fixed", checkpoint="output", loss_remat=False, paired_rounds=0):
     """Reverse-mode gradient of the mean top tension w.r.t. every entry of the CD, CL and CM
     tables, against the forward time and against central finite differences (two forward
     runs per entry). Memory: XLA's buffer assignment of the compiled functions
@@ -333,7 +333,11 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     docs/benchmarks.md). ``checkpoint`` is the fixed-step loop's reverse-mode policy
     (``"output"``, ``"step"`` or ``"batched"``, :func:`vivjax.fixed_step.integrate_fixed_step`);
     ``loss_remat`` evaluates the loss's forces one output at a time under
-    ``jax.checkpoint`` (:func:`_top_tension`)."""
+    ``jax.checkpoint`` (:func:`_top_tension`). ``paired_rounds`` > 0 then times forward
+    and gradient in alternation that many rounds more and reports each round's gradient
+    over the forward just before it (``paired_ratios``) and their median
+    (``paired_ratio_median``): on a shared machine whose speed drifts between minutes, the
+    ratio of two best-of times taken minutes apart moves by 20-27 %."""
     model, y0 = table_model(n_segments)
     output_interval = 0.1
     n_out = int(round(duration / output_interval))
@@ -369,6 +373,12 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
     first_grad = time.perf_counter() - t
     fwd_wall, _ = _best(lambda: f_loss(p0, model, y0), repeats)
     grad_wall, (val, grad) = _best(lambda: g_loss(p0, model, y0), repeats)
+    paired = []
+    for _ in range(paired_rounds):
+        tf, _ = _best(lambda: f_loss(p0, model, y0), 1)
+        tg, _ = _best(lambda: g_loss(p0, model, y0), 1)
+        paired.append(dict(forward=tf, gradient=tg, ratio=tg / tf))
+        fwd_wall, grad_wall = min(fwd_wall, tf), min(grad_wall, tg)
     mem_f = _memory(jax.jit(loss).lower(p0, model, y0).compile())
     mem_g = _memory(jax.jit(jax.value_and_grad(loss)).lower(p0, model, y0).compile())
     flat_g = np.concatenate([np.ravel(np.asarray(g)) for g in grad])
@@ -380,6 +390,10 @@ def gradient(n_segments, duration, solver="verlet", repeats=2, fd_step=1e-5, fd=
                forward_first_call=first_fwd, gradient_first_call=first_grad,
                gradient_compile_estimate=first_grad - grad_wall,
                memory_forward=mem_f, memory_gradient=mem_g, load=_load())
+    if paired:
+        ratios = [r["ratio"] for r in paired]
+        out.update(paired_ratios=paired, paired_ratio_median=float(np.median(ratios)),
+                   paired_ratio_range=[float(min(ratios)), float(max(ratios))])
     if fd:
         flat0 = [np.asarray(a) for a in p0]
         fd_vals = []
