@@ -151,9 +151,7 @@ def main(argv=None) -> dict:
         res = json.loads(Path(args.out).read_text())
         res.setdefault("remeasured", []).append(dict(sections=only, **machine(),
                                                      load=list(os.getloadavg())))
-    elif only:  # a new file: only the sections asked for
-        res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
-    else:
+    else:  # a whole run, or --only into a new file (then it holds those sections only)
         res = dict(machine=machine(), targets=TARGETS, load_start=list(os.getloadavg()))
     if "parity" in run:
         print("parity ...", flush=True)
