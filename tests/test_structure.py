@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.structure import damping_forces, strain_energy, structural_forces
+from vivjax.structure import cross, damping_forces, strain_energy, structural_forces
 
 from cases import AIR
 from support import model_from
@@ -87,3 +87,16 @@ def test_structural_forces_derivative_matches_energy_hessian():
     k_energy = jax.hessian(lambda x: strain_energy(model, x.reshape(r.shape)))(flat)
     np.testing.assert_allclose(k_closed, k_energy, rtol=0,
                                atol=1e-10 * float(jnp.max(jnp.abs(k_energy))))
+
+
+def test_cross_is_the_vector_product():
+    """Against NumPy's cross product, and its defining identities: orthogonal to both
+    factors, antisymmetric, e_x x e_y = e_z."""
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 7, 3))
+    c = np.asarray(cross(jnp.asarray(a), jnp.asarray(b)))
+    np.testing.assert_allclose(c, np.cross(a, b), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.sum(c * a, axis=-1), 0.0, atol=1e-14)
+    np.testing.assert_allclose(np.sum(c * b, axis=-1), 0.0, atol=1e-14)
+    np.testing.assert_array_equal(np.asarray(cross(jnp.asarray(b), jnp.asarray(a))), -c)
+    np.testing.assert_array_equal(np.asarray(cross(jnp.eye(3)[0], jnp.eye(3)[1])), [0, 0, 1])

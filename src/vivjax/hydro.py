@@ -83,7 +83,7 @@ def segment_flow(model: Model, t, r, v):
     nz = speed > 0
     inv = jnp.where(nz, 1.0 / jnp.where(nz, speed, 1.0), 0.0)
     drag_dir = un * inv[:, None]
-    lift_dir = jnp.cross(tan, drag_dir)
+    lift_dir = jnp.cross(tan, drag_dir)  # not structure.cross: see its docstring
     reynolds = speed * sec.outer_diameter / env.kinematic_viscosity
     wet = submerged_fraction(model, r)
     inclination = flow_inclination(speed, safe_norm(ut))

@@ -40,6 +40,20 @@ from .model import Model
 from .stencils import differences, midpoints, node_differences
 
 
+def cross(a: Float[Array, "... 3"], b: Float[Array, "... 3"]) -> Float[Array, "... 3"]:
+    """a x b over the last axis, with the components stacked on that axis.
+
+    ``jnp.cross`` (jax 0.10) stacks them on a new first axis and then moves that axis last.
+    In reverse mode the move becomes a layout transpose in every step. With this form, the
+    batched reverse pass took 0.91-0.94 x its time, and the whole table gradient 0.96-0.98 x
+    (paired rounds; docs/benchmarks.md, ninth session). The hydrodynamic lift direction
+    keeps ``jnp.cross``: there the same change made the forward step 1.6 x slower.
+    """
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def safe_norm(x: Float[Array, "... 3"], axis: int = -1) -> Float[Array, ...]:
     """Euclidean norm with a zero (not NaN) gradient at the zero vector (double where)."""
     sq = jnp.sum(x * x, axis=axis)
@@ -99,7 +113,7 @@ def curvature_binormal(model: Model, r: Float[Array, "nodes 3"]) -> Float[Array,
     a, b = joint_tangents(model, r)
     denom = 1.0 + jnp.sum(a * b, axis=-1)
     ok = (denom > 0) | (joint_stiffness(model) > 0)
-    kb = 2.0 * jnp.cross(a, b) / jnp.where(ok, denom, 1.0)[:, None]
+    kb = 2.0 * cross(a, b) / jnp.where(ok, denom, 1.0)[:, None]
     return jnp.where(ok[:, None], kb, 0.0)
 
 
@@ -235,7 +249,7 @@ def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
     chi = 1.0 + jnp.sum(a * b, axis=-1)
     ok = (chi > 0) | (joint_stiffness(model) > 0)
     inv_chi = jnp.where(ok, 1.0 / jnp.where(ok, chi, 1.0), 0.0)[:, None]
-    kb = 2.0 * jnp.cross(a, b) * inv_chi
+    kb = 2.0 * cross(a, b) * inv_chi
     moment = joint_stiffness(model)[:, None] * kb
     if d_dot is not None:
         a_dot, b_dot = _joints_of(model, _tangent_tangent(t, safe_length, d_dot))
@@ -245,11 +259,11 @@ def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
         if bnd.top_clamped:
             b_dot = b_dot.at[-1].set(0.0)
         chi_dot = jnp.sum(a_dot * b + a * b_dot, axis=-1, keepdims=True)
-        kb_rate = (2.0 * (jnp.cross(a_dot, b) + jnp.cross(a, b_dot)) - kb * chi_dot) * inv_chi
+        kb_rate = (2.0 * (cross(a_dot, b) + cross(a, b_dot)) - kb * chi_dot) * inv_chi
         moment = moment + sec.bending_damping[:, None] * kb_rate
     mk = jnp.sum(moment * kb, axis=-1, keepdims=True)
-    g_a = (2.0 * jnp.cross(b, moment) - mk * b) * inv_chi
-    g_b = (2.0 * jnp.cross(moment, a) - mk * a) * inv_chi
+    g_a = (2.0 * cross(b, moment) - mk * b) * inv_chi
+    g_b = (2.0 * cross(moment, a) - mk * a) * inv_chi
     g_t = _joint_cotangent(model, g_a, g_b)
     g_d = (g_t - jnp.sum(t * g_t, axis=-1, keepdims=True) * t) / safe_length[:, None]
     return node_differences(tension[:, None] * t + g_d)  # +pull on node j, -pull on j + 1
