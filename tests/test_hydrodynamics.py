@@ -110,6 +110,65 @@ def test_internal_flow_divergence():
     assert lowest(1.02) == 0.0
 
 
+def test_internal_flow_forces_match_the_continuum():
+    """Paidoussis (Fluid-Structure Interactions vol. 1, eq. 3.38): on a straight pipe the
+    conveyed fluid pushes with -M U^2 w'' (centrifugal) - 2 M U dw'/dt (Coriolis) per unit
+    length, M U = rho_i Q. A sine deflection (at rest) and a sine velocity (straight)
+    checked at the interior nodes; the discretisation error is O((pi / N)^2)."""
+    from vivjax.internal_flow import internal_flow_forces
+
+    q, n, length = 0.02, 40, 10.0
+    _, model, _ = model_from(flow_pipe(q, segments=n))
+    assert model.fluid.flowing
+    r = straight(flow_pipe(q, segments=n))
+    s = np.asarray(model.arc_length)
+    k = np.pi / length
+    l0 = length / n
+    mdot = 1000.0 * q
+    speed = q / (np.pi / 4 * 0.08**2)
+    amp = 1e-4  # small: the continuum formula is linear in the deflection
+    bent = r.at[:, 2].add(amp * np.sin(k * s))
+    f = np.asarray(internal_flow_forces(model, bent, jnp.zeros_like(r)))
+    expected = mdot * speed * amp * k**2 * np.sin(k * s) * l0  # -M U^2 w'' l0
+    np.testing.assert_allclose(f[1:-1, 2], expected[1:-1], rtol=0, atol=2e-3 * expected.max())
+    v = jnp.zeros_like(r).at[:, 2].set(np.sin(k * s))
+    f = np.asarray(internal_flow_forces(model, r, v))
+    expected = -2.0 * mdot * k * np.cos(k * s) * l0  # -2 M U dw'/dt l0
+    np.testing.assert_allclose(f[1:-1, 2], expected[1:-1], rtol=0,
+                               atol=2e-3 * np.abs(expected).max())
+
+
+def test_the_flowing_switch_skips_only_zero_forces():
+    """A model built without flow (``fluid.flowing`` false) leaves the internal-flow forces
+    out; with a zero flow rate they are zero, so the node forces are the same as with the
+    switch on. A flow rate set afterwards without the switch is refused by name."""
+    from vivjax.dynamics import node_forces
+    from vivjax.model import check_switches, with_switches
+    from vivjax.simulate import simulate
+
+    _, model, _ = model_from(flow_pipe(0.0))
+    assert not model.fluid.flowing
+    r = straight(flow_pipe(0.0))
+    r = r.at[:, 2].add(0.01 * np.sin(np.linspace(0.0, np.pi, r.shape[0])))
+    v = jnp.asarray(np.random.default_rng(0).normal(size=r.shape))
+    ls = model.lift_model.initial_state(model.n_segments)
+    on = with_switches(model, flowing=True)
+    assert on.fluid.flowing and not on.section.damped
+    off_f = np.asarray(node_forces(model, 0.0, r, v, ls)[0])
+    on_f = np.asarray(node_forces(on, 0.0, r, v, ls)[0])
+    np.testing.assert_allclose(off_f, on_f, rtol=0, atol=1e-12 * np.abs(on_f).max())
+    check_switches(model)
+    flowing = eqx.tree_at(lambda m: m.fluid.flow_rate, model, jnp.asarray(0.02))
+    with pytest.raises(ValueError, match=r"fluid\.flow_rate = 0\.02 .*fluid\.flowing false"):
+        simulate(flowing, initial_state(flowing, r), 0.1, 0.1)
+    check_switches(with_switches(flowing, flowing=True))
+    undamped = eqx.tree_at(lambda m: m.section.axial_damping, model,
+                           jnp.full(model.n_segments, 5.0))
+    assert not model.section.damped
+    with pytest.raises(ValueError, match=r"section\.axial_damping = 5 .*section\.damped false"):
+        check_switches(undamped)
+
+
 def _total_fluid_force(model, t, r):
     from vivjax.dynamics import node_forces
 

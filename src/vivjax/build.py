@@ -200,6 +200,7 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         flow_rate=_f(fluid_c["flow_rate"]),
         pressure_bottom=_f(fluid_c["pressure_bottom"]),
         pressure_top=_f(fluid_c["pressure_top"]),
+        flowing=float(fluid_c["flow_rate"]) != 0.0,
     )
 
     r0 = initial_positions(config)

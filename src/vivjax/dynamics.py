@@ -26,11 +26,11 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .hydro import added_mass_coefficient, morison_forces, segment_flow
-from .internal_flow import internal_flow_forces
+from .internal_flow import internal_flow_parts
 from .model import Model
 from .node_mass import NodeMass
-from .stencils import midpoints, to_nodes
-from .structure import pressure_forces, strain_energy, structural_forces
+from .stencils import midpoints, node_differences, to_nodes
+from .structure import pressure_pulls, strain_energy, structural_pulls
 
 
 class State(eqx.Module):
@@ -103,14 +103,13 @@ def support_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
     return -bnd.support_stiffness * (r - bnd.support_anchor) - bnd.support_damping * v
 
 
-def external_forces(model: Model, t, r, v, lift_state):
-    """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
-    point loads. Returns (node forces, node masses (:class:`vivjax.node_mass.NodeMass`),
-    segment flow)."""
+def external_loads(model: Model, t, r, v, lift_state):
+    """Per-segment loads that scale with the load factor in statics (segments, 3; N):
+    gravity, buoyancy and fluid loads, half on each end node; with the node masses
+    (:class:`vivjax.node_mass.NodeMass`) and the segment flow."""
     flow, extras = segment_flow(model, t, r, v)
     seg = gravity_buoyancy(model, extras["wet"]) + morison_forces(model, flow, extras)
     seg = seg + model.lift_model.force(lift_state, flow)
-    forces = to_nodes(seg) + model.boundary.point_loads
     sec, fl = model.section, model.fluid
     added = added_mass_coefficient(model, extras)
     mass = NodeMass(
@@ -118,7 +117,30 @@ def external_forces(model: Model, t, r, v, lift_state):
         coefficient=0.5 * added,
         tangent=flow.tangent,
     )
-    return forces, mass, flow
+    return seg, mass, flow
+
+
+def external_forces(model: Model, t, r, v, lift_state):
+    """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
+    point loads. Returns (node forces, node masses (:class:`vivjax.node_mass.NodeMass`),
+    segment flow)."""
+    seg, mass, flow = external_loads(model, t, r, v, lift_state)
+    return to_nodes(seg) + model.boundary.point_loads, mass, flow
+
+
+def internal_parts(model: Model, r, v, at_rest: bool = False):
+    """:func:`internal_forces` by stencil: (segment pulls, segment loads, node forces), the
+    node force being ``node_differences(pulls) + to_nodes(loads) + node forces``
+    (:mod:`vivjax.stencils`). The pulls add up the structure's, the pressure's and the
+    internal flow's, so that the right-hand side applies one stencil to all of them."""
+    damped = not at_rest and model.section.damped
+    pulls = structural_pulls(model, r, v if damped else None) + pressure_pulls(model, r)
+    nodes = seabed_forces(model, r, v) + support_forces(model, r, v)
+    loads = jnp.zeros_like(pulls)
+    if model.fluid.flowing:
+        flow_pulls, loads, flow_ends = internal_flow_parts(model, r, v)
+        pulls, nodes = pulls + flow_pulls, nodes + flow_ends
+    return pulls, loads, nodes
 
 
 def internal_forces(model: Model, r, v, at_rest: bool = False):
@@ -126,23 +148,24 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
 
     ``at_rest=True`` (statics, modes) leaves out the damping forces, which vanish at v = 0,
     to keep the compiled statics small; so does an undamped section (``section.damped``
-    false), where they are identically zero.
+    false), where they are identically zero. A model without internal flow
+    (``fluid.flowing`` false) leaves out the internal-flow forces.
     """
-    damped = not at_rest and model.section.damped
-    return (
-        structural_forces(model, r, v if damped else None)
-        + pressure_forces(model, r)
-        + internal_flow_forces(model, r, v)
-        + seabed_forces(model, r, v)
-        + support_forces(model, r, v)
-    )
+    pulls, loads, nodes = internal_parts(model, r, v, at_rest)
+    return node_differences(pulls) + to_nodes(loads) + nodes
 
 
 def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False):
     """Total node forces (nodes, 3), node masses (:class:`vivjax.node_mass.NodeMass`) and
-    the segment flow."""
-    ext, mass_matrix, flow = external_forces(model, t, r, v, lift_state)
-    return load_factor * ext + internal_forces(model, r, v, at_rest), mass_matrix, flow
+    the segment flow: ``load_factor`` x :func:`external_forces` + :func:`internal_forces`,
+    with the segment loads of both taken to the nodes in one stencil and all segment pulls
+    in another (each stencil is a kernel of its own in the compiled step, and its
+    transpose another in reverse mode)."""
+    seg, mass_matrix, flow = external_loads(model, t, r, v, lift_state)
+    pulls, loads, nodes = internal_parts(model, r, v, at_rest)
+    forces = (to_nodes(load_factor * seg + loads) + node_differences(pulls)
+              + load_factor * model.boundary.point_loads + nodes)
+    return forces, mass_matrix, flow
 
 
 def accelerations(model: Model, t, r, v, lift_state, prescribed=None):

@@ -25,24 +25,39 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .model import Model
-from .stencils import differences, midpoints, to_nodes
+from .stencils import differences, midpoints, node_differences, to_nodes
 from .structure import segment_geometry
 
 
-def internal_flow_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
-    """Force of the conveyed fluid on each node (N)."""
+def internal_flow_parts(model: Model, r, v):
+    """The internal-flow force split by stencil (N): (segment pulls, segment loads, end
+    terms), so that the force on the nodes is
+
+        node_differences(pulls) + to_nodes(loads) + ends
+
+    (:mod:`vivjax.stencils`), and the right-hand side adds the pulls and loads to the
+    structure's and the fluid's before one stencil each. With the segment flux
+    f_j = v_mid,j + U_j t_j the momentum fluxes are -m' (f_out - f_in): the pull -m' f_j,
+    plus m' (v_0 + U_0 t_0) at node 0 and -m' (v_N + U_{N-1} t_{N-1}) at node N (the feed
+    and the outlet); the turning flow is a load -m' l0_j dt_j/dt per segment, half on
+    each end node."""
     sec = model.section
     fl = model.fluid
     mdot = fl.density * fl.flow_rate
     area = jnp.where(sec.inner_area > 0, sec.inner_area, 1.0)
     speed = jnp.where(sec.inner_area > 0, fl.flow_rate / area, 0.0)
     _, length, t = segment_geometry(r)
-    vmid = midpoints(v)
-    flux = vmid + speed[:, None] * t  # fluid velocity in each segment
-    flux_in = jnp.concatenate([v[:1] + speed[:1, None] * t[:1], flux])
-    flux_out = jnp.concatenate([flux, v[-1:] + speed[-1:, None] * t[-1:]])
     dv = differences(v)
+    flux = midpoints(v) + speed[:, None] * t  # fluid velocity in each segment
     tdot = (dv - jnp.sum(t * dv, axis=-1, keepdims=True) * t) / length[:, None]
-    turning = 0.5 * sec.length[:, None] * tdot
-    turning_nodes = 2.0 * to_nodes(turning)
-    return -mdot * (flux_out - flux_in) - mdot * turning_nodes
+    feed = v[:1] + speed[:1, None] * t[:1]
+    outlet = v[-1:] + speed[-1:, None] * t[-1:]
+    inner = jnp.zeros((v.shape[0] - 2, 3), dtype=v.dtype)
+    ends = mdot * jnp.concatenate([feed, inner, -outlet])
+    return -mdot * flux, -mdot * sec.length[:, None] * tdot, ends
+
+
+def internal_flow_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
+    """Force of the conveyed fluid on each node (N)."""
+    pulls, loads, ends = internal_flow_parts(model, r, v)
+    return node_differences(pulls) + to_nodes(loads) + ends

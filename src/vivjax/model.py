@@ -13,6 +13,8 @@ clamped end adds a joint at that end against the clamp direction.
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -33,8 +35,9 @@ class Section(eqx.Module):
     ``axial_damping`` C (N s) gives the axial damping force C d(strain)/dt;
     ``bending_damping`` c_b (N m s, per joint) gives the moment c_b d(kappa_b)/dt.
     ``damped`` (static) switches the damping forces on; the builder sets it false when
-    both damping ratios are zero, so the right-hand side skips them. Set it true (with
-    ``eqx.tree_at``) before giving an undamped model non-zero damping coefficients.
+    both damping ratios are zero, so the right-hand side skips them. Switch it on
+    (:func:`with_switches`) before giving an undamped model non-zero damping coefficients;
+    :func:`check_switches` catches the omission where the values are concrete.
     """
 
     length: Float[Array, " segments"]
@@ -64,12 +67,21 @@ class Section(eqx.Module):
 
 class InternalFluid(eqx.Module):
     """Conveyed fluid: density (kg/m3), volume flow rate (m3/s, bottom to top) and the
-    internal pressure at the two ends (Pa), linear in arc length between them."""
+    internal pressure at the two ends (Pa), linear in arc length between them.
+
+    ``flowing`` (static) switches the internal-flow forces on; the builder sets it false
+    when the flow rate is zero, so the right-hand side skips them (forces that vanish but
+    whose derivatives would still be taken: 0.91 of the reverse pass without them,
+    docs/benchmarks.md, eleventh session). Switch it on (:func:`with_switches`) before
+    giving a model built without flow a non-zero ``flow_rate``; :func:`check_switches`
+    catches the omission where the values are concrete.
+    """
 
     density: Float[Array, ""]
     flow_rate: Float[Array, ""]
     pressure_bottom: Float[Array, ""]
     pressure_top: Float[Array, ""]
+    flowing: bool = eqx.field(static=True, default=True)
 
 
 class Boundary(eqx.Module):
@@ -178,3 +190,50 @@ class Model(eqx.Module):
     def arc_length(self) -> Float[Array, " nodes"]:
         """Unstretched arc length of each node from node 0 (m)."""
         return jnp.concatenate([jnp.zeros(1), jnp.cumsum(self.section.length)])
+
+
+def _concrete(x):
+    """``x`` as a NumPy array, or None when it is traced (under jit, vmap or grad)."""
+    try:
+        return np.asarray(x)
+    except (TypeError, jax.errors.TracerArrayConversionError):
+        return None
+
+
+def check_switches(model: Model) -> None:
+    """Raise ``ValueError`` when a static switch that skips forces contradicts the values:
+    ``section.damped`` false with non-zero damping coefficients, or ``fluid.flowing``
+    false with a non-zero flow rate (a model built without them, then changed with
+    ``eqx.tree_at``). Traced values (a model built or changed under a transform) cannot
+    be checked here: there the switches are the caller's responsibility."""
+    sec, fl = model.section, model.fluid
+    if not sec.damped:
+        for name in ("axial_damping", "bending_damping"):
+            value = _concrete(getattr(sec, name))
+            if value is not None and np.any(value != 0):
+                raise ValueError(
+                    f"section.{name} = {float(np.max(np.abs(value))):.6g} (largest) in a "
+                    "model built without damping (section.damped false), which skips the "
+                    "damping forces: switch them on with vivjax.model.with_switches(model, "
+                    "damped=True), or keep the damping at zero")
+    if not fl.flowing:
+        value = _concrete(fl.flow_rate)
+        if value is not None and np.any(value != 0):
+            raise ValueError(
+                f"fluid.flow_rate = {float(np.max(np.abs(value))):.6g} m3/s in a model "
+                "built without internal flow (fluid.flowing false), which skips the "
+                "internal-flow forces: switch them on with vivjax.model.with_switches(model, "
+                "flowing=True), or keep the flow rate at zero")
+
+
+def with_switches(model: Model, *, damped: bool | None = None,
+                  flowing: bool | None = None) -> Model:
+    """``model`` with the static force switches ``section.damped`` and ``fluid.flowing``
+    set (None keeps one as it is). Static fields are not pytree leaves, so
+    ``eqx.tree_at`` cannot set them; this rebuilds the two sub-modules instead."""
+    section, fluid = model.section, model.fluid
+    if damped is not None:
+        section = dataclasses.replace(section, damped=bool(damped))
+    if flowing is not None:
+        fluid = dataclasses.replace(fluid, flowing=bool(flowing))
+    return eqx.tree_at(lambda m: (m.section, m.fluid), model, (section, fluid))

@@ -23,6 +23,7 @@ import scipy.linalg
 
 from ._precision import require_x64
 from .dynamics import apply_constraints, external_forces, node_forces
+from .model import check_switches
 from .statics import _free_index, _still_model
 
 
@@ -54,6 +55,7 @@ def _stiffness_mass(model, r, free):
 def solve_modes(model, r_static, count: int = 10) -> Modes:
     """The ``count`` lowest modes about the equilibrium ``r_static`` (nodes, 3)."""
     require_x64()
+    check_switches(model)
     model = _still_model(model)
     free = _free_index(model)
     r = jnp.asarray(r_static)

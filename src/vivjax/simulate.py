@@ -29,7 +29,7 @@ from .dynamics import State
 from .fixed_step import FIXED_STEP_SOLVERS, integrate_fixed_step, rhs_term
 from .imex import IMEXNewmark
 from .imex import default_time_step as imex_time_step
-from .model import Model
+from .model import Model, check_switches
 from .verlet import VelocityVerlet, stable_time_step
 
 CONSTANT_STEP_SOLVERS = tuple(FIXED_STEP_SOLVERS)  # ("verlet", "imex")
@@ -177,6 +177,7 @@ def simulate(
     run that passes the run's initial position takes the same step. Raises
     :class:`SimulationError` if a chunk fails."""
     require_x64()
+    check_switches(model)
     n_out = int(round(duration / output_interval))
     if n_out < 1:
         raise ValueError("duration must be at least one output_interval")

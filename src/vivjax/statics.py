@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 from ._precision import require_x64
 from .dynamics import apply_constraints, external_forces, internal_forces, node_forces
 from .lift import NoLift
-from .model import Model
+from .model import Model, check_switches
 from .structure import pressure_tension, wall_tension
 
 
@@ -240,6 +240,7 @@ def solve_statics(
     Raises :class:`StaticsError` when no load stepping converges.
     """
     require_x64()
+    check_switches(model)
     model = _still_model(model)
     free = jnp.asarray(_free_index(model))
     r_initial = np.asarray(r_initial, dtype=float)

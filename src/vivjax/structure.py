@@ -217,7 +217,14 @@ def _tangent_tangent(t, length, d_dot):
 
 
 def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
-    """-dU/dr - dR/dv (N) per node in closed form; without ``v``, -dU/dr only.
+    """-dU/dr - dR/dv (N) per node in closed form; without ``v``, -dU/dr only:
+    :func:`vivjax.stencils.node_differences` of :func:`structural_pulls`."""
+    return node_differences(structural_pulls(model, r, v))
+
+
+def structural_pulls(model: Model, r, v=None) -> Float[Array, "segments 3"]:
+    """The pull p_j of each segment on its ends (N): node j gets +p_j, node j + 1 gets
+    -p_j, and their sum is -dU/dr - dR/dv (without ``v``, -dU/dr only).
 
     The same forces as ``-jax.grad`` of :func:`strain_energy` and :func:`dissipation`
     (tests/test_structure.py checks them against it), written out so that the right-hand
@@ -266,7 +273,7 @@ def structural_forces(model: Model, r, v=None) -> Float[Array, "nodes 3"]:
     g_b = (2.0 * cross(moment, a) - mk * a) * inv_chi
     g_t = _joint_cotangent(model, g_a, g_b)
     g_d = (g_t - jnp.sum(t * g_t, axis=-1, keepdims=True) * t) / safe_length[:, None]
-    return node_differences(tension[:, None] * t + g_d)  # +pull on node j, -pull on j + 1
+    return tension[:, None] * t + g_d
 
 
 def elastic_forces(model: Model, r) -> Float[Array, "nodes 3"]:
@@ -307,7 +314,13 @@ def axial_pair_forces(axial_force, t) -> Float[Array, "nodes 3"]:
     return node_differences(axial_force[:, None] * t)
 
 
+def pressure_pulls(model: Model, r) -> Float[Array, "segments 3"]:
+    """Segment pulls (as :func:`structural_pulls`) of the pressure part of the effective
+    tension: (T_e - T_w) t_j (N)."""
+    _, _, t = segment_geometry(r)
+    return pressure_tension(model, r)[:, None] * t
+
+
 def pressure_forces(model: Model, r) -> Float[Array, "nodes 3"]:
     """Node forces of the pressure part of the effective tension."""
-    _, _, t = segment_geometry(r)
-    return axial_pair_forces(pressure_tension(model, r), t)
+    return node_differences(pressure_pulls(model, r))
