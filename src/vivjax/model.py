@@ -3,8 +3,10 @@
 Everything numeric is a JAX array leaf, so a model can be vmapped over any numeric field
 (``eqx.tree_at`` swaps one in, ``jax.vmap`` batches it). Anything that changes shapes or
 control flow (segment count, which ends are clamped, the tension-only switch, the lift
-model) is a static field. The calibratable hydrodynamic coefficients live in their own
-sub-module :class:`Hydrodynamics`, so that ``eqx.partition`` can send gradients only there.
+model) is a static field, and so are two switches that leave out forces the config sets
+to zero (``section.damped``, ``fluid.flowing``; :func:`with_switches` sets them). The
+calibratable hydrodynamic coefficients live in their own sub-module :class:`Hydrodynamics`,
+so that ``eqx.partition`` can send gradients only there.
 
 Numbering (DESIGN.md): N segments, N + 1 nodes from the bottom end (node 0) to the top end
 (node N); segment j joins nodes j and j + 1; joint i is node i for 1 <= i <= N - 1, and a
