@@ -159,13 +159,15 @@ def test_the_flowing_switch_skips_only_zero_forces():
     np.testing.assert_allclose(off_f, on_f, rtol=0, atol=1e-12 * np.abs(on_f).max())
     check_switches(model)
     flowing = eqx.tree_at(lambda m: m.fluid.flow_rate, model, jnp.asarray(0.02))
-    with pytest.raises(ValueError, match=r"fluid\.flow_rate = 0\.02 .*fluid\.flowing false"):
+    with pytest.raises(ValueError,
+                       match=r"fluid\.flow_rate = 0\.02 m3/s in .*fluid\.flowing false"):
         simulate(flowing, initial_state(flowing, r), 0.1, 0.1)
     check_switches(with_switches(flowing, flowing=True))
     undamped = eqx.tree_at(lambda m: m.section.axial_damping, model,
                            jnp.full(model.n_segments, 5.0))
     assert not model.section.damped
-    with pytest.raises(ValueError, match=r"section\.axial_damping = 5 .*section\.damped false"):
+    with pytest.raises(ValueError, match=r"section\.axial_damping = 5 N s \(largest entry\) "
+                                         r".*section\.damped false"):
         check_switches(undamped)
 
 

@@ -209,23 +209,23 @@ def check_switches(model: Model) -> None:
     ``eqx.tree_at``). Traced values (a model built or changed under a transform) cannot
     be checked here: there the switches are the caller's responsibility."""
     sec, fl = model.section, model.fluid
-    if not sec.damped:
-        for name in ("axial_damping", "bending_damping"):
-            value = _concrete(getattr(sec, name))
+    switches = (
+        ("section.damped", sec.damped, "damped", "damping",
+         {"section.axial_damping": (sec.axial_damping, "N s"),
+          "section.bending_damping": (sec.bending_damping, "N m s")}),
+        ("fluid.flowing", fl.flowing, "flowing", "internal-flow",
+         {"fluid.flow_rate": (fl.flow_rate, "m3/s")}),
+    )
+    for switch, on, keyword, forces, fields in switches:
+        for name, (x, unit) in fields.items():
+            value = None if on else _concrete(x)
             if value is not None and np.any(value != 0):
+                largest = " (largest entry)" if value.ndim else ""
                 raise ValueError(
-                    f"section.{name} = {float(np.max(np.abs(value))):.6g} (largest) in a "
-                    "model built without damping (section.damped false), which skips the "
-                    "damping forces: switch them on with vivjax.model.with_switches(model, "
-                    "damped=True), or keep the damping at zero")
-    if not fl.flowing:
-        value = _concrete(fl.flow_rate)
-        if value is not None and np.any(value != 0):
-            raise ValueError(
-                f"fluid.flow_rate = {float(np.max(np.abs(value))):.6g} m3/s in a model "
-                "built without internal flow (fluid.flowing false), which skips the "
-                "internal-flow forces: switch them on with vivjax.model.with_switches(model, "
-                "flowing=True), or keep the flow rate at zero")
+                    f"{name} = {float(np.max(np.abs(value))):.6g} {unit}{largest} in a model "
+                    f"built with {switch} false, which skips the {forces} forces: switch "
+                    f"them on with vivjax.model.with_switches(model, {keyword}=True), or "
+                    "keep the value at zero")
 
 
 def with_switches(model: Model, *, damped: bool | None = None,
