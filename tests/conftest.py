@@ -9,8 +9,16 @@ one persistent compilation cache, made for the run (the same program compiled by
 by two tests, is compiled once); the user's cache
 (``VIVJAX_CACHE_DIR``, which the CLI tests would otherwise turn on) is never read or
 written, so a run's time does not depend on an earlier one.
+
+An xdist worker has 5 s, once the controller tells it to stop, to finish before execnet
+sends it SIGINT; the garbage collections of pytest's teardown over a worker's heap of
+compiled programs can take longer on a loaded machine, and the interrupt then lands in
+JAX's garbage-collection callback (a ``PytestUnraisableExceptionWarning`` ending in
+``KeyboardInterrupt``). Each worker therefore collects before it reports finished and
+freezes what survives, so the collections after the report have nothing to traverse.
 """
 
+import gc
 import os
 import shutil
 import tempfile
@@ -49,3 +57,11 @@ def pytest_collection_modifyitems(config, items):
     fast = [item for item in items if "slow" not in item.keywords]
     slow = [item for item in items if "slow" in item.keywords]
     items[:] = fast + slow
+
+
+def pytest_sessionfinish(session):
+    """In an xdist worker (this runs before it reports finished): collect the garbage of
+    the run and move the survivors out of later collections (``gc.freeze``)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        gc.collect()
+        gc.freeze()
