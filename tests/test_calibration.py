@@ -200,6 +200,51 @@ def test_fit_stopped_on_request_resumes_to_the_uninterrupted_fit(forced, tmp_pat
     np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
 
 
+def least_squares(problem, **changes):
+    """The problem fitted by Levenberg-Marquardt instead (same records and loss)."""
+    cfg = dataclasses.replace(problem.config, method="levenberg_marquardt", **changes)
+    return dataclasses.replace(problem, config=cfg)
+
+
+def test_levenberg_marquardt_reaches_the_least_squares_minimum(forced):
+    """Levenberg-Marquardt converges in a few iterations to the minimum that L-BFGS reaches
+    in many; its accepted losses never increase (a trust-region method)."""
+    _, problem = forced
+    lm = fit(least_squares(problem, tolerance=1e-12), iterations=30, progress=False)
+    assert lm.converged and lm.iterations <= 15 and not lm.failed
+    assert np.all(np.diff(lm.loss_history) <= 0.0)
+    cfg = dataclasses.replace(problem.config, method="lbfgs", tolerance=1e-14)
+    ref = fit(dataclasses.replace(problem, config=cfg), iterations=200, progress=False)
+    assert lm.loss_history[-1] <= ref.loss_history[-1] * (1 + 1e-9)
+    for key in ("drag_normal", "added_mass_normal"):
+        np.testing.assert_allclose(lm.values[key], ref.values[key], rtol=1e-5)
+    assert float(lm.values["drag_normal"][0]) == pytest.approx(CD_TRUE, rel=0.02)
+    assert float(lm.values["added_mass_normal"][0]) == pytest.approx(CM_TRUE, rel=0.02)
+    # the loss history's last entry is the loss at the returned parameters
+    final = float(loss_and_grad(problem)(lm.theta)[0])
+    assert lm.loss_history[-1] == pytest.approx(final, rel=1e-12)
+
+
+def test_levenberg_marquardt_stopped_resumes_to_the_uninterrupted_fit(forced, tmp_path):
+    from vivjax.calibration import FitInterrupted
+
+    _, problem = forced
+    problem = least_squares(problem, tolerance=0.0)
+    whole = fit(problem, iterations=8, progress=False)
+    ckpt = tmp_path / "lm.checkpoint.h5"
+    asked = []
+
+    def stop():
+        asked.append(1)
+        return len(asked) == 3
+
+    with pytest.raises(FitInterrupted, match="after iteration 3 of 8"):
+        fit(problem, iterations=8, checkpoint=ckpt, progress=False, stop=stop)
+    resumed = fit(problem, iterations=8, checkpoint=ckpt, resume=True, progress=False)
+    np.testing.assert_array_equal(resumed.theta, whole.theta)
+    np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
+
+
 # --- fixed cylinder across the drag crisis: CD(Re) ------------------------------------
 
 FIXED_SPEEDS = (0.5, 0.75, 0.95, 1.15, 1.35, 1.6, 1.9, 2.3, 2.9, 3.6)
@@ -264,6 +309,23 @@ def test_mean_drag_gradient_matches_finite_differences(fixed):
     _, problem = fixed
     theta = problem.parameters.initial_theta() + 0.1 * np.arange(8) / 8
     fd_check(problem, theta, GRAD_RTOL_KINEMATIC)
+
+
+def test_residuals_square_to_the_loss_with_the_smoothness_penalty(fixed):
+    """Levenberg-Marquardt minimises the sum of squares of theta_residuals: the loss the
+    gradient methods minimise, smoothness penalty included."""
+    from vivjax.calibration.problem import theta_residuals
+
+    _, problem = fixed
+    params = problem.parameters
+    arrays = (problem.base_hydrodynamics, problem.batches)
+    wiggle = 0.1 * jnp.sin(jnp.arange(params.n_free, dtype=jnp.float64))
+    theta = jnp.asarray(params.initial_theta()) + wiggle
+    r = eqx.filter_jit(theta_residuals)(theta, arrays, params, 1e-3)
+    loss = eqx.filter_jit(total_loss)(theta, arrays, params, 1e-3)
+    rough = params.smoothness(params.values(theta))
+    assert float(rough) > 0.0
+    assert float(jnp.sum(r**2)) == pytest.approx(float(loss), rel=1e-12)
 
 
 def test_plain_h5py_record_fits_the_same(tmp_path):

@@ -217,7 +217,13 @@ SCHEMA: dict = {
             ),
         },
         "optimizer": {
-            "method": Key("str", "adam", "", "optimiser (optax)", choices=("adam", "lbfgs")),
+            "method": Key(
+                "str",
+                "adam",
+                "",
+                "optimiser: adam, lbfgs (optax) or levenberg_marquardt (optimistix)",
+                choices=("adam", "lbfgs", "levenberg_marquardt"),
+            ),
             "learning_rate": _pos("Adam step size", "", 0.05),
             "iterations": Key("int", 300, "", "iterations at most", minimum=0),
             "tolerance": _pos(

@@ -1,9 +1,15 @@
-"""The fit: optax optimisers, the jitted step, checkpoints, and :func:`fit`.
+"""The fit: optax and optimistix optimisers, the jitted step, checkpoints, and :func:`fit`.
 
-:func:`fit` runs one jitted loss-and-gradient (one ``vmap`` per record) inside one jitted
-optimiser step per iteration (Adam, or L-BFGS with a zoom line search, both from optax),
-shows a progress bar, and writes a checkpoint every few iterations: a resumed fit repeats
-the uninterrupted one exactly (same compiled step, same state). A loss that is not finite
+:func:`fit` runs one jitted optimiser step per iteration and shows a progress bar: Adam, or
+L-BFGS with a zoom line search (optax), each step one loss-and-gradient (reverse mode, one
+``vmap`` per record); or Levenberg-Marquardt (``optimistix.LevenbergMarquardt``), each step
+the residual vector and its Jacobian with respect to the parameters (forward mode through
+the solver, ``diffrax.ForwardMode``: one tangent per parameter), then the damped
+Gauss-Newton step ``(J^T J + lambda D) d = -J^T r`` of a trust region. The loss is a sum of
+squares, so for a few parameters and many residuals Levenberg-Marquardt needs a few
+iterations where Adam needs tens (docs/benchmarks.md). A checkpoint is written every few
+iterations: a resumed fit repeats the uninterrupted one exactly (same compiled step, same
+state). A loss that is not finite
 stops the fit with a message naming each run whose solve ran out of its step budget (and
 the config key that raises it) or failed otherwise.
 
@@ -25,12 +31,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+import optimistix as optx
 
 from vivjax.calibration.config import CalibrationConfig, CalibrationConfigError
-from vivjax.calibration.problem import CalibrationProblem, compiled, solve_failures, total_loss
+from vivjax.calibration.problem import (
+    CalibrationProblem,
+    compiled,
+    solve_failures,
+    theta_residuals,
+    total_loss,
+    with_adjoint,
+)
 from vivjax.progress import progress_bar
 
 __all__ = [
+    "LEAST_SQUARES_METHODS",
     "FitInterrupted",
     "FitResult",
     "fit",
@@ -69,8 +84,16 @@ class FitInterrupted(RuntimeError):
         super().__init__(f"fit stopped after iteration {done} of {total}; {where}")
 
 
+#: Methods that minimise the sum of squares as such (optimistix), not through its gradient.
+LEAST_SQUARES_METHODS = ("levenberg_marquardt",)
+#: Trial steps in a row that Levenberg-Marquardt's trust region rejects, after it has
+#: lowered the loss once, at which the fit counts as converged: at the minimum, to
+#: rounding, no step lowers the loss however short.
+REJECTED_AT_MINIMUM = 5
+
+
 def make_optimizer(config: CalibrationConfig):
-    """The optax optimiser of ``[calibration.optimizer]``."""
+    """The optax optimiser of ``[calibration.optimizer]`` (Adam or L-BFGS)."""
     if config.method == "adam":
         return optax.adam(config.learning_rate)
     return optax.lbfgs(memory_size=config.memory_size)
@@ -154,6 +177,53 @@ def _step_functions(problem: CalibrationProblem):
     return compiled(problem, "step", make)
 
 
+class _LeastSquares(eqx.Module):
+    """The optimistix solver of a least-squares fit, its residual function and jitted
+    step, and the static part of its state per shape of the problem's arrays (a state
+    built by ``solver.init`` carries a traced function; reusing one keeps the step
+    compiled once across fits of the same shapes)."""
+
+    solver: optx.AbstractLeastSquaresSolver
+    residuals: Callable = eqx.field(static=True)
+    step: Callable = eqx.field(static=True)
+    statics: dict = eqx.field(static=True)
+
+    def init_state(self, theta, arrays):
+        """The solver's initial state at ``theta``, its array leaves made concrete
+        (strongly typed) and its static part the one cached for these shapes."""
+        f_struct, _ = eqx.filter_eval_shape(self.residuals, theta, arrays)
+        state = self.solver.init(self.residuals, theta, arrays, {}, f_struct, None, frozenset())
+        dynamic, static = eqx.partition(state, eqx.is_array)
+        dynamic = jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), dynamic)
+        leaves, treedef = jax.tree.flatten(eqx.filter(arrays, eqx.is_array))
+        key = (str(treedef), tuple((a.shape, str(a.dtype)) for a in leaves), theta.shape)
+        static = self.statics.setdefault(key, static)
+        return eqx.combine(dynamic, static)
+
+
+def _least_squares_functions(problem: CalibrationProblem) -> _LeastSquares:
+    """Levenberg-Marquardt (optimistix) on :func:`theta_residuals`, built once, reused."""
+    params, smooth = problem.parameters, problem.config.smoothness
+
+    def make():
+        # convergence is decided in fit() by the relative change of the loss
+        solver = optx.LevenbergMarquardt(rtol=0.0, atol=0.0)
+
+        def residuals(th, arrays):
+            return theta_residuals(th, arrays, params, smooth), None
+
+        @eqx.filter_jit
+        def step(th, state, arrays):
+            with jax.numpy_dtype_promotion("standard"):  # optimistix mixes int and float
+                th, state, _ = solver.step(residuals, th, arrays, {}, state, frozenset())
+            loss = jnp.sum(state.f_info.residual**2)  # at the accepted parameters th
+            return th, state, loss, state.num_accepted_steps, state.result
+
+        return _LeastSquares(solver, residuals, step, {})
+
+    return compiled(problem, "least_squares", make)
+
+
 def _not_finite(problem: CalibrationProblem, theta, where: str) -> str:
     """The message of a loss that is not finite at ``theta``: the runs whose solves failed."""
     values = {k: np.asarray(v) for k, v in problem.parameters.values(jnp.asarray(theta)).items()}
@@ -184,15 +254,24 @@ def fit(
     asked after each iteration; when it returns True the checkpoint is written and
     :class:`FitInterrupted` raised (see :class:`vivjax.interrupts.StopRequest`).
 
+    An iteration of ``levenberg_marquardt`` is one evaluation of the residuals and their
+    Jacobian (a trial step the trust region rejects counts too); its loss history holds
+    the loss at the accepted parameters after each iteration.
+
     Stops after the iterations, when the relative change of the loss falls below
-    ``tolerance``, or when the loss or the step is not finite (``failed``; the message
-    names each run whose solve ran out of its step budget). Returns a :class:`FitResult`
+    ``tolerance`` (Levenberg-Marquardt: on an accepted step, or after
+    :data:`REJECTED_AT_MINIMUM` rejected trial steps in a row), or when the loss or the
+    step is not finite (``failed``; the message names each run whose solve ran out of its
+    step budget). Returns a :class:`FitResult`
     (no covariance; see :func:`~vivjax.calibration.covariance.gauss_newton_covariance`).
     """
     config = problem.config
     n_iter = config.iterations if iterations is None else iterations
     if n_iter < 0:
         raise CalibrationConfigError(f"iterations = {n_iter}: must be >= 0")
+    ckpt = None if checkpoint is None else Path(checkpoint)
+    if config.method in LEAST_SQUARES_METHODS:
+        return _fit_least_squares(problem, ckpt, resume, progress, n_iter, stop)
     params = problem.parameters
     arrays = (problem.base_hydrodynamics, problem.batches)
     opt, step, evaluate = _step_functions(problem)
@@ -202,7 +281,6 @@ def fit(
 
     history: list[float] = []
     done = 0
-    ckpt = None if checkpoint is None else Path(checkpoint)
     fingerprint = config.fingerprint()
     if resume and ckpt is not None and ckpt.exists():
         theta_np, opt_state, history, done = load_checkpoint(ckpt, fingerprint, opt_state)
@@ -248,6 +326,85 @@ def fit(
         failed, message = True, _not_finite(problem, theta, "at the final parameters")
     if ckpt is not None:
         save_checkpoint(ckpt, fingerprint, theta, opt_state, history, done)
+    values = {k: np.asarray(v) for k, v in params.values(theta).items()}
+    return FitResult(
+        theta=np.asarray(theta),
+        values=values,
+        loss_history=np.asarray(history + [final]),
+        iterations=done,
+        converged=converged,
+        message=message,
+        failed=failed,
+    )
+
+
+def _fit_least_squares(
+    problem: CalibrationProblem,
+    ckpt: Path | None,
+    resume: bool,
+    progress: bool | None,
+    n_iter: int,
+    stop: Callable[[], bool] | None,
+) -> FitResult:
+    """:func:`fit` by Levenberg-Marquardt (optimistix), one step per iteration."""
+    config, params = problem.config, problem.parameters
+    ls = _least_squares_functions(problem)
+    arrays = (problem.base_hydrodynamics, with_adjoint(problem.batches, "forward"))
+    theta = jnp.asarray(params.initial_theta())
+    dynamic, static = eqx.partition(ls.init_state(theta, arrays), eqx.is_array)
+    history: list[float] = []
+    done = 0
+    fingerprint = config.fingerprint()
+    if resume and ckpt is not None and ckpt.exists():
+        theta_np, dynamic, history, done = load_checkpoint(ckpt, fingerprint, dynamic)
+        theta = jnp.asarray(theta_np)
+    state = eqx.combine(dynamic, static)
+    accepted, rejected = int(state.num_accepted_steps), int(state.num_steps_since_acceptance)
+    converged, failed, message = False, False, f"stopped after {n_iter} iterations"
+
+    def save():
+        if ckpt is not None:
+            save_checkpoint(
+                ckpt, fingerprint, theta, eqx.filter(state, eqx.is_array), history, done
+            )
+
+    bar = progress_bar(n_iter, "calibrate", "it", progress, initial=min(done, n_iter))
+    while done < n_iter:
+        new_theta, new_state, value, new_accepted, result = ls.step(theta, state, arrays)
+        value, new_accepted = float(value), int(new_accepted)
+        if not math.isfinite(value):
+            failed, message = True, _not_finite(problem, theta, f"at iteration {done}")
+            break
+        if result != optx.RESULTS.successful:
+            failed = True
+            message = f"the Levenberg-Marquardt step at iteration {done} failed: {result}"
+            break
+        theta, state = new_theta, new_state
+        history.append(value)
+        done += 1
+        bar.update(1)
+        bar.set_postfix(loss=f"{value:.3e}")
+        if ckpt is not None and done % config.checkpoint_every == 0:
+            save()
+        step_taken = new_accepted > accepted and len(history) >= 2
+        rejected = 0 if new_accepted > accepted else rejected + 1
+        accepted = new_accepted
+        if config.tolerance > 0 and (
+            (step_taken and abs(history[-2] - history[-1]) <= config.tolerance * abs(history[-2]))
+            or (accepted >= 2 and rejected >= REJECTED_AT_MINIMUM)
+        ):
+            converged, message = True, f"converged after {done} iterations"
+            break
+        if stop is not None and done < n_iter and stop():
+            bar.close()
+            save()
+            raise FitInterrupted(ckpt, done, n_iter)
+    bar.close()
+    if history:
+        final = history[-1]
+    else:  # no iteration: the loss at the starting point
+        final = float(ls.step(theta, state, arrays)[2])
+    save()
     values = {k: np.asarray(v) for k, v in params.values(theta).items()}
     return FitResult(
         theta=np.asarray(theta),

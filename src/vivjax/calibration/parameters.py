@@ -272,10 +272,11 @@ class Parameters:
                 out[LIFT_TABLE_KEYS[s.key]] = self.coefficient(s, values[s.key])
         return out
 
-    def smoothness(self, values: dict):
-        """Sum over tables and over every axis of the squared change of slope along that
-        axis (log10 Re along reynolds, the linear coordinate along the others)."""
-        total = jnp.zeros(())
+    def smoothness_residuals(self, values: dict):
+        """The changes of slope of every table along every axis (log10 Re along reynolds,
+        the linear coordinate along the others) as one vector; :meth:`smoothness` is its
+        sum of squares (empty without tables of 3 or more points along an axis)."""
+        parts = [jnp.zeros((0,))]
         for spec in self.specs:
             if spec.reynolds is None:
                 continue
@@ -286,5 +287,10 @@ class Parameters:
                     continue
                 step = np.diff(x).reshape([-1 if i == axis else 1 for i in range(table.ndim)])
                 slope = jnp.diff(table, axis=axis) / step
-                total = total + jnp.sum(jnp.diff(slope, axis=axis) ** 2)
-        return total
+                parts.append(jnp.diff(slope, axis=axis).reshape(-1))
+        return jnp.concatenate(parts)
+
+    def smoothness(self, values: dict):
+        """Sum over tables and over every axis of the squared change of slope along that
+        axis (log10 Re along reynolds, the linear coordinate along the others)."""
+        return jnp.sum(self.smoothness_residuals(values) ** 2)

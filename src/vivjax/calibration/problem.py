@@ -5,7 +5,8 @@ are reported together and nothing starts when there is one), models each run
 (:mod:`vivjax.calibration.setups`) and groups the runs of each record into one
 :class:`~vivjax.calibration.losses.RunBatch`. The loss is the sum over runs of the squared
 normalised residuals (:mod:`vivjax.calibration.losses`) plus an optional smoothness
-penalty: :func:`residual_vector`, :func:`total_loss`, :func:`loss_and_grad`.
+penalty: :func:`residual_vector`, :func:`theta_residuals` (the penalty as residuals too),
+:func:`total_loss`, :func:`loss_and_grad`.
 
 The step budget of each batch's solves is ``calibration.simulation.max_steps`` or, by
 default, :func:`vivjax.solvers.simulate.default_max_steps` of each run's model and
@@ -67,6 +68,7 @@ __all__ = [
     "loss_and_grad",
     "residual_vector",
     "solve_failures",
+    "theta_residuals",
     "total_loss",
     "with_adjoint",
 ]
@@ -298,6 +300,18 @@ def residual_vector(parameters: Parameters, values: dict, base_hydrodynamics, ba
     hydro = parameters.hydrodynamics(base_hydrodynamics, values)
     lift = parameters.lift_fields(values)
     return jnp.concatenate([batch_residuals(hydro, b, lift).reshape(-1) for b in batches])
+
+
+def theta_residuals(theta, problem_arrays, parameters: Parameters, smoothness: float):
+    """The residuals whose sum of squares is :func:`total_loss` at ``theta``: those of all
+    runs, then ``sqrt(smoothness)`` times the tables' changes of slope."""
+    base_hydro, batches = problem_arrays
+    values = parameters.values(theta)
+    r = residual_vector(parameters, values, base_hydro, batches)
+    if smoothness > 0:
+        rough = parameters.smoothness_residuals(values)
+        r = jnp.concatenate([r, jnp.sqrt(smoothness) * rough.astype(r.dtype)])
+    return r
 
 
 def total_loss(theta, problem_arrays, parameters: Parameters, smoothness: float):
