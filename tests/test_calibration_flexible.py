@@ -140,6 +140,34 @@ def test_measured_response_is_dominated_by_the_expected_mode(twin):
     assert note["modal_amplitude"][1] < 0.1 * note["modal_amplitude"].max()
 
 
+def test_fit_plots_show_the_rms_profile_at_the_fitted_values(twin, tmp_path):
+    """At the true CL the simulated RMS accelerations along the riser are the measured
+    ones (2 % noise, another solver tolerance); 30 % below it they are lower on average.
+    The fit's plots include that profile."""
+    from vivjax.calibration import FitResult
+    from vivjax.calibration.output import plot_fit, simulated_flexible_statistics
+
+    _, _, problem = twin
+    ((names, path, sensors, rms_m, rms_s, _, _),) = simulated_flexible_statistics(
+        problem, {"lift": np.array([CL_TRUE])}
+    )
+    assert names == ("u0.5",) and np.allclose(sensors, SENSORS)
+    np.testing.assert_allclose(rms_s, rms_m, rtol=0.05)
+    low = simulated_flexible_statistics(problem, {"lift": np.array([0.42])})[0][4]
+    assert np.mean(low) < 0.9 * np.mean(rms_s)
+    result = FitResult(
+        theta=np.log([CL_TRUE]),
+        values={"lift": np.array([CL_TRUE])},
+        loss_history=np.array([1.0, 0.1]),
+        iterations=1,
+        converged=True,
+        message="",
+    )
+    written = plot_fit(tmp_path / "plots", problem, result)
+    assert tmp_path / "plots" / "flexible_flex.png" in written
+    assert (tmp_path / "plots" / "flexible_flex.png").stat().st_size > 10_000
+
+
 @pytest.mark.slow
 def test_free_vibration_cl_twin(twin):
     _, _, problem = twin
@@ -163,3 +191,26 @@ def test_statistics_gradient_matches_finite_differences(twin):
     fd = (float(lg(theta + FD_STEP)[0]) - float(lg(theta - FD_STEP)[0])) / (2 * FD_STEP)
     assert float(grad[0]) == pytest.approx(fd, rel=GRAD_RTOL)
     assert float(value) > 0
+
+
+@pytest.mark.slow
+def test_towed_campaign_of_realistic_size_recovers_cl():
+    """The shipped towed-riser campaign (4 speeds x 16 accelerometers x 30 s windows, 24
+    segments; record by Dopri5 at rtol 1e-8, fit by IMEX Newmark and Levenberg-Marquardt)
+    recovers CL = 0.6 from 0.42 within 5 %, and converges by the tolerance."""
+    from pathlib import Path
+
+    import h5py
+
+    from vivjax.calibration import load_calibration_config
+
+    folder = Path(__file__).parents[1] / "calibration" / "flexible_riser"
+    problem = build_problem(load_calibration_config(folder / "calibrate_towed.toml"))
+    with h5py.File(folder / "towed.h5", "r") as f:
+        assert f["model/sensor_arc_length"].shape == (16,)
+    assert len(problem.run_names[0]) == 4 and problem.config.segments == 24
+    assert problem.config.window[1] - problem.config.window[0] >= 30.0
+    result = fit(problem, progress=False)
+    assert result.converged and not result.failed
+    assert float(result.values["lift"][0]) == pytest.approx(CL_TRUE, rel=0.05)
+    assert result.loss_history[0] / result.loss_history[-1] >= 1000.0

@@ -1,10 +1,14 @@
 """Calibration turnaround: how long a user waits for ``vivjax calibrate`` on each campaign.
 
     python experiments/bench/calibration_turnaround.py [--only fixed,forced] [--out FILE]
+        [--method levenberg_marquardt] [--no-compile-times]
 
 For each shipped campaign (``calibration/rigid_cylinder/calibrate_fixed.toml``,
 ``calibrate_forced.toml``, ``calibrate_fixed_rough.toml``,
-``calibrate_forced_response.toml``, ``calibration/flexible_riser/calibrate_flexible.toml``):
+``calibrate_forced_response.toml``, ``calibration/flexible_riser/calibrate_flexible.toml``,
+``calibrate_towed.toml``), as shipped or with ``--method`` in place of its optimiser
+(then at most 30 iterations, and a tolerance of 1e-10 where the config has none, so that
+a method that converges stops there):
 
 - **turnaround**: ``vivjax calibrate CONFIG -o FITTED`` in a fresh process (JAX's import,
   the records, compilation, the fit, the Gauss-Newton covariance, the file; no plots, an
@@ -39,14 +43,24 @@ CAMPAIGNS = {
     "fixed_rough": ROOT / "calibration" / "rigid_cylinder" / "calibrate_fixed_rough.toml",
     "forced_response": ROOT / "calibration" / "rigid_cylinder" / "calibrate_forced_response.toml",
     "flexible": ROOT / "calibration" / "flexible_riser" / "calibrate_flexible.toml",
+    "towed": ROOT / "calibration" / "flexible_riser" / "calibrate_towed.toml",
 }
+METHODS = ("adam", "lbfgs", "levenberg_marquardt")
 
 
-def _no_plots(config: Path) -> Path:
-    """A copy of ``config`` with plots off, in the config's folder (its records are named
-    relative to it) under a hidden name; the caller removes it."""
+def _no_plots(config: Path, method: str | None = None) -> Path:
+    """A copy of ``config`` with plots off (and ``method`` as its optimiser), in the
+    config's folder (its records are named relative to it) under a hidden name; the caller
+    removes it."""
     text = config.read_text()
     lines = [ln for ln in text.splitlines() if not ln.strip().startswith("plots =")]
+    if method is not None:
+        drop = ("method =", "iterations =", "tolerance =", "learning_rate =", "memory_size =")
+        old = [ln for ln in lines if ln.strip().startswith("tolerance =")]
+        lines = [ln for ln in lines if not ln.strip().startswith(drop)]
+        at = lines.index("[calibration.optimizer]") + 1
+        tolerance = old[0].split("=")[1].split("#")[0].strip() if old else "1e-10"
+        lines[at:at] = [f'method = "{method}"', "iterations = 30", f"tolerance = {tolerance}"]
     text = "\n".join(lines) + "\n"
     if "[calibration.output]" in text:
         text = text.replace("[calibration.output]", "[calibration.output]\nwrite_plots = false")
@@ -57,10 +71,10 @@ def _no_plots(config: Path) -> Path:
     return path
 
 
-def turnaround(config: Path) -> dict:
+def turnaround(config: Path, method: str | None = None) -> dict:
     """Wall time of ``vivjax calibrate`` in a fresh process with an empty compilation cache."""
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = _no_plots(config)
+        cfg = _no_plots(config, method)
         env = {**os.environ, "VIVJAX_CACHE_DIR": str(Path(tmp) / "cache")}  # empty cache
         start = time.perf_counter()
         try:
@@ -129,6 +143,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--only", default=",".join(CAMPAIGNS), help="comma-separated campaigns")
     p.add_argument("--out", default=str(Path(__file__).with_name("calibration_turnaround.json")))
+    p.add_argument("--method", choices=METHODS, help="optimiser in place of the config's")
+    p.add_argument("--no-compile-times", action="store_true", help="turnaround only")
     args = p.parse_args()
     import jax
 
@@ -141,19 +157,19 @@ def main() -> int:
     results = {}
     for name in names:
         load0 = os.getloadavg()
-        row = {"config": str(CAMPAIGNS[name].relative_to(ROOT))}
-        row.update(turnaround(CAMPAIGNS[name]))
-        row.update(compile_times(CAMPAIGNS[name]))
+        row = {"config": str(CAMPAIGNS[name].relative_to(ROOT)), "method": args.method}
+        row.update(turnaround(CAMPAIGNS[name], args.method))
+        line = f"{name:16s} turnaround {row['wall_s']:7.1f} s (exit {row['returncode']}); "
+        if not args.no_compile_times:
+            row.update(compile_times(CAMPAIGNS[name]))
+            line += (
+                f"{row['runs']} runs, {row['parameters']} parameters; compile forward "
+                f"{row['forward_compile_s']:.1f} s, gradient {row['gradient_compile_s']:.1f} s; "
+                f"steady forward {row['forward_s']:.3f} s, gradient {row['gradient_s']:.3f} s; "
+            )
         row["load_before_after"] = [load0[0], os.getloadavg()[0]]
         results[name] = row
-        print(
-            f"{name:16s} turnaround {row['wall_s']:7.1f} s (exit {row['returncode']}); "
-            f"{row['runs']} runs, {row['parameters']} parameters; compile forward "
-            f"{row['forward_compile_s']:.1f} s, gradient {row['gradient_compile_s']:.1f} s; "
-            f"steady forward {row['forward_s']:.3f} s, gradient {row['gradient_s']:.3f} s; "
-            f"{row['summary']}",
-            flush=True,
-        )
+        print(line + row["summary"], flush=True)
     import equinox
     import optax
 

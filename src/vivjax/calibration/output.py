@@ -25,7 +25,13 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vivjax.calibration.config import CalibrationConfig
-from vivjax.calibration.losses import FlexibleRunData, simulate_observations, with_coefficients
+from vivjax.calibration.losses import (
+    FlexibleRunData,
+    flexible_statistics,
+    simulate_flexible_observations,
+    simulate_observations,
+    with_coefficients,
+)
 from vivjax.calibration.optimise import FitResult
 from vivjax.calibration.parameters import LIFT_CONSTANT_KEYS, LIFT_TABLE_GROUPS
 from vivjax.calibration.problem import CalibrationProblem
@@ -158,6 +164,43 @@ def simulated_observations(problem: CalibrationProblem, values: dict):
     return out
 
 
+def simulated_flexible_statistics(problem: CalibrationProblem, values: dict):
+    """Per flexible-riser batch: ``(names, record path, sensor arc lengths (sensors,),
+    measured and simulated RMS cross-flow acceleration (runs, sensors), measured and
+    simulated modal amplitudes (runs, modes))`` at ``values`` (NumPy)."""
+    values = {k: jnp.asarray(v) for k, v in values.items()}
+    hydro = problem.parameters.hydrodynamics(problem.base_hydrodynamics, values)
+    lift = problem.parameters.lift_fields(values)
+    out = []
+    for b, names, path in zip(
+        problem.batches, problem.run_names, problem.batch_records, strict=True
+    ):
+        if not isinstance(b.data, FlexibleRunData):
+            continue
+
+        def one(model, data, b=b):
+            model = with_coefficients(model, hydro, lift)
+            cf, _, tension = simulate_flexible_observations(model, data, b.settings)
+            rms, _, modal, _, _ = flexible_statistics(cf, tension, data)
+            return rms, modal
+
+        rms, modal = eqx.filter_jit(jax.vmap(one))(b.models, b.data)
+        record = problem.records[list(problem.config.records).index(path)]
+        sensors = np.asarray(record.model.sensor_arc_length, dtype=float)
+        out.append(
+            (
+                names,
+                path,
+                sensors,
+                np.asarray(b.data.rms),
+                np.asarray(rms),
+                np.asarray(b.data.modal),
+                np.asarray(modal),
+            )
+        )
+    return out
+
+
 def _safe_name(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
 
@@ -165,8 +208,10 @@ def _safe_name(name: str) -> str:
 def plot_fit(
     folder: str | os.PathLike, problem: CalibrationProblem, result: FitResult
 ) -> list[Path]:
-    """PNG plots in ``folder`` (created): the loss history and, per rigid-cylinder run, the
-    measured and fitted time series of each measured channel. Returns the paths written."""
+    """PNG plots in ``folder`` (created): the loss history; per rigid-cylinder run, the
+    measured and fitted time series of each measured channel; per flexible-riser record,
+    the measured and fitted RMS cross-flow acceleration along the riser and modal
+    amplitudes of every run. Returns the paths written."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     fig = Figure(figsize=(5, 3.5))
@@ -195,4 +240,32 @@ def plot_fit(
             fig.tight_layout()
             written.append(folder / f"run_{_safe_name(name)}.png")
             fig.savefig(written[-1], dpi=100)
+    for names, path, sensors, rms_m, rms_s, modal_m, modal_s in simulated_flexible_statistics(
+        problem, result.values
+    ):
+        fig = Figure(figsize=(9, 3.8))
+        ax_rms, ax_modal = fig.subplots(1, 2)
+        modes = np.arange(1, modal_m.shape[1] + 1)
+        for i, name in enumerate(names):
+            (line,) = ax_rms.plot(sensors, rms_s[i], "-", label=f"{name} fitted")
+            ax_rms.plot(sensors, rms_m[i], "o", ms=4, color=line.get_color(), label="measured")
+            ax_modal.plot(modes, modal_s[i], "-", color=line.get_color())
+            ax_modal.plot(modes, modal_m[i], "o", ms=4, color=line.get_color())
+        ax_rms.set_xlabel("arc length from the bottom (m)")
+        ax_rms.set_ylabel("RMS cross-flow acceleration (m/s2)")
+        ax_modal.set_xlabel("mode")
+        ax_modal.set_ylabel("modal amplitude")
+        ax_modal.set_xticks(modes)
+        ax_rms.legend(fontsize=7, ncol=2)
+        ax_modal.set_title("lines: fitted; dots: measured", fontsize=9)
+        fig.suptitle(f"{Path(path).name}: fitted at {_fitted_text(result.values)}", fontsize=10)
+        fig.tight_layout()
+        written.append(folder / f"flexible_{_safe_name(Path(path).stem)}.png")
+        fig.savefig(written[-1], dpi=100)
     return written
+
+
+def _fitted_text(values: dict) -> str:
+    """``key = value`` of the constant coefficients among ``values`` (for a title)."""
+    parts = [f"{k} = {float(v[0]):.4g}" for k, v in values.items() if np.size(v) == 1]
+    return ", ".join(parts) or "the fitted tables"
