@@ -23,7 +23,8 @@
 #
 # 1. reads the record, prints its metadata and plots the measured drag;
 # 2. fits an 8-point CD(Re) table to the mean drag of its 10 runs with the shipped config
-#    `calibrate_fixed.toml` (L-BFGS, through `vivjax.calibration.commands.calibrate_main`);
+#    `calibrate_fixed.toml` (Levenberg-Marquardt, through
+#    `vivjax.calibration.commands.calibrate_main`);
 # 3. reads the fitted-table file: the table, its Gauss-Newton covariance, the loss history;
 # 4. compares the fit with the truth, splitting the error into the part due to the noise of
 #    the record (which the covariance describes) and the part due to the table's grid (which
@@ -185,8 +186,10 @@ plt.show()
 # value bounded to [0.05, 3] by a sigmoid, from CD = 1 everywhere. The loss is the sum over
 # the runs of the squared relative error of the simulated mean drag,
 # $\sum_i \big((\bar F_{sim,i} - \bar F_{meas,i})/\bar F_{meas,i}\big)^2$, minimised by
-# L-BFGS (D. C. Liu and J. Nocedal, *Math. Programming* 45, 1989) with gradients by
-# reverse-mode differentiation. After the fit, the command computes the Gauss-Newton
+# Levenberg-Marquardt (K. Levenberg, *Q. Appl. Math.* 2, 1944; D. W. Marquardt, *J. SIAM*
+# 11, 1963; `optimistix.LevenbergMarquardt`): each iteration takes the residuals and their
+# Jacobian (forward-mode differentiation through the model) and a damped Gauss-Newton step
+# inside a trust region. After the fit, the command computes the Gauss-Newton
 # covariance $s^2 (J^T J)^{-1}$ of the values (J the Jacobian of the residuals,
 # $s^2 = \sum r^2/(n - p)$ with n = 10 residuals and p = 8 values) and writes the table,
 # the covariance and the loss history to one HDF5 file, which a model config can name as
@@ -333,7 +336,7 @@ ax[1].set(
 ax[1].legend(fontsize=8)
 ax[2].semilogy(loss_history, "o-", ms=3)
 ax[2].axhline(grid_loss, color="C2", ls="--", label="grid error alone")
-ax[2].set(xlabel="L-BFGS iteration", ylabel="loss", title="loss history")
+ax[2].set(xlabel="Levenberg-Marquardt iteration", ylabel="loss", title="loss history")
 ax[2].legend(fontsize=8)
 fig.tight_layout()
 plt.show()
@@ -344,8 +347,9 @@ plt.show()
 # noise-free best table on the same grid does the same: that part is the grid's. Beyond
 # the last grid point (Re = 1.2e6) the table is constant (PCHIP tables are clamped at
 # their ends), while the truth keeps rising: a fitted table holds within the Re range of
-# its runs only. The loss falls by six orders of magnitude in 8 iterations and then
-# stays at the level the noise and the grid leave.
+# its runs only. The loss falls by six orders of magnitude in 9 iterations and then
+# stays at the level the noise and the grid leave (the last iterations are trial steps the
+# trust region rejects, until the fit counts as converged).
 #
 # ## 4. Fit against truth
 #
