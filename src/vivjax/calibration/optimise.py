@@ -377,7 +377,8 @@ def _fit_least_squares(
             break
         if result != optx.RESULTS.successful:
             failed = True
-            message = f"the Levenberg-Marquardt step at iteration {done} failed: {result}"
+            why = optx.RESULTS[result]
+            message = f"the Levenberg-Marquardt step at iteration {done} failed: {why}"
             break
         theta, state = new_theta, new_state
         history.append(value)

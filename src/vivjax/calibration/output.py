@@ -243,23 +243,32 @@ def plot_fit(
     for names, path, sensors, rms_m, rms_s, modal_m, modal_s in simulated_flexible_statistics(
         problem, result.values
     ):
-        fig = Figure(figsize=(9, 3.8))
+        fig = Figure(figsize=(9, 4.2))
         ax_rms, ax_modal = fig.subplots(1, 2)
         modes = np.arange(1, modal_m.shape[1] + 1)
+        handles = []
         for i, name in enumerate(names):
-            (line,) = ax_rms.plot(sensors, rms_s[i], "-", label=f"{name} fitted")
-            ax_rms.plot(sensors, rms_m[i], "o", ms=4, color=line.get_color(), label="measured")
+            (line,) = ax_rms.plot(sensors, rms_s[i], "-", label=name)
+            handles.append(line)
+            ax_rms.plot(sensors, rms_m[i], "o", ms=4, color=line.get_color())
             ax_modal.plot(modes, modal_s[i], "-", color=line.get_color())
             ax_modal.plot(modes, modal_m[i], "o", ms=4, color=line.get_color())
         ax_rms.set_xlabel("arc length from the bottom (m)")
         ax_rms.set_ylabel("RMS cross-flow acceleration (m/s2)")
         ax_modal.set_xlabel("mode")
-        ax_modal.set_ylabel("modal amplitude")
+        quantity = problem.config.modal_quantity
+        ax_modal.set_ylabel(
+            "modal displacement amplitude (m)"
+            if quantity == "displacement"
+            else "modal acceleration amplitude (m/s2)"
+        )
         ax_modal.set_xticks(modes)
-        ax_rms.legend(fontsize=7, ncol=2)
-        ax_modal.set_title("lines: fitted; dots: measured", fontsize=9)
-        fig.suptitle(f"{Path(path).name}: fitted at {_fitted_text(result.values)}", fontsize=10)
-        fig.tight_layout()
+        fig.legend(handles=handles, loc="lower center", ncol=min(len(names), 8), fontsize=8)
+        fig.suptitle(
+            f"{Path(path).name}: lines fitted ({_fitted_text(result.values)}), dots measured",
+            fontsize=10,
+        )
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
         written.append(folder / f"flexible_{_safe_name(Path(path).stem)}.png")
         fig.savefig(written[-1], dpi=100)
     return written
