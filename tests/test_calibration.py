@@ -179,23 +179,28 @@ def test_resumed_fit_equals_uninterrupted(forced, tmp_path):
     np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
 
 
-def test_fit_stopped_on_request_resumes_to_the_uninterrupted_fit(forced, tmp_path):
+@pytest.mark.parametrize("method, total, stop_at", [("adam", 12, 5), ("levenberg_marquardt", 8, 3)])
+def test_fit_stopped_on_request_resumes_to_the_uninterrupted_fit(
+    forced, tmp_path, method, total, stop_at
+):
     """A stop request (what Ctrl-C sets) ends the fit after the iteration in progress with
     its state in the checkpoint; resuming gives the uninterrupted result exactly."""
     from vivjax.calibration import FitInterrupted
 
     _, problem = forced
-    whole = fit(problem, iterations=12, progress=False)
+    cfg = dataclasses.replace(problem.config, method=method, tolerance=0.0)
+    problem = dataclasses.replace(problem, config=cfg)
+    whole = fit(problem, iterations=total, progress=False)
     ckpt = tmp_path / "fit.checkpoint.h5"
     asked = []
 
     def stop():
         asked.append(1)
-        return len(asked) == 5
+        return len(asked) == stop_at
 
-    with pytest.raises(FitInterrupted, match="after iteration 5 of 12"):
-        fit(problem, iterations=12, checkpoint=ckpt, progress=False, stop=stop)
-    resumed = fit(problem, iterations=12, checkpoint=ckpt, resume=True, progress=False)
+    with pytest.raises(FitInterrupted, match=f"after iteration {stop_at} of {total}"):
+        fit(problem, iterations=total, checkpoint=ckpt, progress=False, stop=stop)
+    resumed = fit(problem, iterations=total, checkpoint=ckpt, resume=True, progress=False)
     np.testing.assert_array_equal(resumed.theta, whole.theta)
     np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
 
@@ -223,26 +228,6 @@ def test_levenberg_marquardt_reaches_the_least_squares_minimum(forced):
     # the loss history's last entry is the loss at the returned parameters
     final = float(loss_and_grad(problem)(lm.theta)[0])
     assert lm.loss_history[-1] == pytest.approx(final, rel=1e-12)
-
-
-def test_levenberg_marquardt_stopped_resumes_to_the_uninterrupted_fit(forced, tmp_path):
-    from vivjax.calibration import FitInterrupted
-
-    _, problem = forced
-    problem = least_squares(problem, tolerance=0.0)
-    whole = fit(problem, iterations=8, progress=False)
-    ckpt = tmp_path / "lm.checkpoint.h5"
-    asked = []
-
-    def stop():
-        asked.append(1)
-        return len(asked) == 3
-
-    with pytest.raises(FitInterrupted, match="after iteration 3 of 8"):
-        fit(problem, iterations=8, checkpoint=ckpt, progress=False, stop=stop)
-    resumed = fit(problem, iterations=8, checkpoint=ckpt, resume=True, progress=False)
-    np.testing.assert_array_equal(resumed.theta, whole.theta)
-    np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
 
 
 # --- fixed cylinder across the drag crisis: CD(Re) ------------------------------------

@@ -326,11 +326,15 @@ def fit(
         failed, message = True, _not_finite(problem, theta, "at the final parameters")
     if ckpt is not None:
         save_checkpoint(ckpt, fingerprint, theta, opt_state, history, done)
-    values = {k: np.asarray(v) for k, v in params.values(theta).items()}
+    return _result(params, theta, history + [final], done, converged, message, failed)
+
+
+def _result(params, theta, history, done, converged, message, failed) -> FitResult:
+    """The :class:`FitResult` of a fit that ended at ``theta`` (no covariance)."""
     return FitResult(
         theta=np.asarray(theta),
-        values=values,
-        loss_history=np.asarray(history + [final]),
+        values={k: np.asarray(v) for k, v in params.values(theta).items()},
+        loss_history=np.asarray(history),
         iterations=done,
         converged=converged,
         message=message,
@@ -406,13 +410,4 @@ def _fit_least_squares(
     else:  # no iteration: the loss at the starting point
         final = float(ls.step(theta, state, arrays)[2])
     save()
-    values = {k: np.asarray(v) for k, v in params.values(theta).items()}
-    return FitResult(
-        theta=np.asarray(theta),
-        values=values,
-        loss_history=np.asarray(history + [final]),
-        iterations=done,
-        converged=converged,
-        message=message,
-        failed=failed,
-    )
+    return _result(params, theta, history + [final], done, converged, message, failed)
