@@ -142,12 +142,27 @@ def test_reference_values_of_the_tables():
         fa.sn_curve("D", "mud")
 
 
-@pytest.mark.parametrize(("name", "k"), [("B1", 0.0), ("C", 0.05), ("D", 0.20), ("F1", 0.25)])
-def test_thickness_correction(name, k):
-    """N(S, t) = N(S (t / 25 mm)^k) for t > 25 mm, N(S) otherwise."""
-    curve = fa.sn_curve(name, "air")
+@pytest.mark.parametrize(
+    ("name", "environment", "k"),
+    [
+        ("B1", "air", 0.0),
+        ("C", "air", 0.05),
+        ("C1", "seawater_cp", 0.10),
+        ("D", "air", 0.20),
+        ("F1", "air", 0.25),
+        ("C", "free_corrosion", 0.15),  # Table 2-4: larger than in air for C and C1
+        ("C1", "free_corrosion", 0.15),
+        ("E", "free_corrosion", 0.20),
+        ("W3", "free_corrosion", 0.25),
+    ],
+)
+def test_thickness_correction(name, environment, k):
+    """N(S, t) = N(S (t / 25 mm)^k) for t > 25 mm, N(S) otherwise, with the exponent k
+    of the curve's own table (DNVGL-RP-C203 April 2016, Tables 2-1, 2-2 and 2-4)."""
+    curve = fa.sn_curve(name, environment)
     assert curve.k == k and curve.t_ref == 0.025
-    s = 2.0 * curve.switch_stress  # on branch 1 for every thickness below
+    # on branch 1 for every thickness below (free corrosion has one slope)
+    s = 2.0 * curve.switch_stress if curve.two_slope else 100.0 * MPA
     n0 = curve.cycles(s)
     for t in (0.010, 0.020, 0.025):
         assert curve.cycles(s, thickness=t) == n0

@@ -262,9 +262,9 @@ def test_clamped_end_hot_spots_are_the_model_joints(both_ends):
             'condition = "free"', 'condition = "clamped"\ndirection = [-1.0, 0.0, 0.0]'
         )
     _, model, _ = model_from(text)
-    r = np.asarray(straight(text))
-    r = r + 0.02 * np.random.default_rng(0).standard_normal(r.shape)
-    moment, arc, _ = _hot_spot_bending(model, r[None])
+    r0 = np.asarray(straight(text))
+    r = r0 + 0.02 * np.random.default_rng(0).standard_normal(r0.shape)
+    moment, arc, _ = _hot_spot_bending(model, r[None], r0)
     kb = np.linalg.norm(np.asarray(curvature_binormal(model, jnp.asarray(r))), axis=-1)
     n_joints = 9 if both_ends else 8  # 7 interior joints and the clamps
     assert moment.shape == (1, n_joints, 2)

@@ -216,3 +216,63 @@ def test_pipe_stresses_combined():
     )
     np.testing.assert_allclose(out["radial_outer"], -p_o)
     np.testing.assert_allclose(out["fatigue_outer"], out["axial"][:, None] + out["bending_outer"])
+
+
+def whirling_pipe(n_seg=20, length=10.0, amplitude=0.05, n_t=64):
+    """A vertical pipe bent in its first pinned-pinned shape whose plane turns once about z
+    (a whirl): the bend's size is constant, its direction goes round the section."""
+    s = np.linspace(0.0, length, n_seg + 1)
+    wt = 2 * np.pi * np.arange(n_t) / n_t
+    bump = amplitude * np.sin(np.pi * s / length)
+    r = np.zeros((n_t, n_seg + 1, 3))
+    r[..., 0] = np.cos(wt)[:, None] * bump
+    r[..., 1] = np.sin(wt)[:, None] * bump
+    r[..., 2] = s
+    static = np.stack([0 * s, 0 * s, s], -1)
+    return r, static, length / n_seg, wt
+
+
+def test_wall_fixed_frame_sees_the_full_range_of_a_whirling_bend():
+    """A point fixed to the wall of a whirling pipe goes from the tension to the compression
+    side of the bend once per turn: its bending stress ranges over 2 |M| c / I. The frame of
+    the joint's tilt turns with the whirl, so its point theta = 0 stays on the outside."""
+    r, static, chord, wt = whirling_pipe()
+    sec = st.pipe_section(D_O, T_W)
+    ei = E_STEEL * float(sec.second_moment)
+    fixed = st.joint_bending(r, chord, ei, static=static)
+    m = np.linalg.norm(np.asarray(fixed.moment), axis=-1)  # (t, J), constant in time
+    np.testing.assert_allclose(m, np.broadcast_to(m[0], m.shape), rtol=1e-12)
+    peak = m[0] * sec.outer_radius / float(sec.second_moment)
+    sb = np.asarray(st.bending_stress(fixed.moment, sec))  # (t, J, 16)
+    np.testing.assert_allclose(
+        sb.max(axis=0) - sb.min(axis=0), 2 * np.broadcast_to(peak[:, None], sb.shape[1:]), rtol=1e-9
+    )
+    # the moment turns once round the wall-fixed frame, at the whirl's own rate
+    ang = np.unwrap(np.arctan2(fixed.moment[:, 5, 1], fixed.moment[:, 5, 0]))
+    np.testing.assert_allclose(ang - ang[0], wt, atol=1e-9)
+    # the wall-fixed e1 stays the static frame's (+x at a vertical joint), up to the tilt,
+    # at most a pi / L (1 - cos(tilt) <= tilt^2 / 2)
+    tilt = 0.05 * np.pi / 10.0
+    np.testing.assert_allclose(fixed.e1[..., 0], 1.0, atol=0.5 * tilt**2)
+    np.testing.assert_allclose(np.sum(np.asarray(fixed.e1) * fixed.tangent, -1), 0.0, atol=1e-14)
+    # the tilt frame: no range at all, except at mid-span (joint 9 of 19), where the pipe does
+    # not tilt and e1 falls back to +x
+    tilted = st.joint_bending(r, chord, ei)
+    sb_tilt = np.asarray(st.bending_stress(tilted.moment, sec))
+    span = sb_tilt.max(axis=0) - sb_tilt.min(axis=0)
+    assert np.max(np.delete(span, 9, axis=0)) < 1e-6 * peak.max()
+
+
+def test_wall_fixed_frame_in_planar_bending_is_the_static_frame():
+    """Bending that stays in the static shape's plane turns the frame only about the plane's
+    normal: e2 (the normal) is the static e2 at every joint and every time."""
+    dphi, n_seg = 0.01, 30
+    static = arc_nodes(80.0, dphi, n_seg)
+    r = np.stack([arc_nodes(radius, dphi * 80.0 / radius, n_seg) for radius in (40.0, 160.0)])
+    chord = 2 * 80.0 * np.sin(dphi / 2)
+    base = st.joint_bending(static, chord)
+    moved = st.joint_bending(r, chord, static=static)
+    np.testing.assert_allclose(moved.e2, np.broadcast_to(base.e2, moved.e2.shape), atol=1e-12)
+    # and the static shape itself is given its own frame
+    same = st.joint_bending(static, chord, static=static)
+    np.testing.assert_allclose(same.e1, base.e1, atol=1e-12)

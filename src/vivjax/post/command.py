@@ -282,11 +282,13 @@ def _read_case(path: Path, probability: float, name: str, window) -> _Case:
 # hot spots and stresses
 
 
-def _hot_spot_bending(model, r: np.ndarray):
+def _hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
     """Moments (nt, J, 2) on the section frames, their arc lengths (J,) and the segment
     pair (J, 2) of each joint: interior nodes plus the joint at a clamped end. A clamped
     end is a ghost segment of zero length along the clamp direction, which gives the
-    model's clamp joint (length s_0 / 2, stiffness 2 EI / s_0)."""
+    model's clamp joint (length s_0 / 2, stiffness 2 EI / s_0). The section frames are
+    fixed to the wall: those of the shape ``r_static`` (N + 1, 3) carried along with each
+    joint's tangent (:func:`vivjax.post.stresses.joint_bending` with ``static``)."""
     from vivjax.post.stresses import joint_bending
 
     sec, bnd = model.section, model.boundary
@@ -294,12 +296,13 @@ def _hot_spot_bending(model, r: np.ndarray):
     ei = np.asarray(sec.bending_stiffness, dtype=float)
     n = s.size
     nodes = np.asarray(model.arc_length, dtype=float)
-    pos, lengths, stiff = [r], [s], [ei]
+    pos, ref, lengths, stiff = [r], [r_static], [s], [ei]
     arc = list(nodes[1:-1])
     pairs = [(j - 1, j) for j in range(1, n)]
     if bnd.bottom_clamped:
         d = np.asarray(bnd.bottom_clamp_direction, dtype=float)
         pos.insert(0, r[:, :1] - d * s[0])
+        ref.insert(0, r_static[:1] - d * s[0])
         lengths.insert(0, [0.0])
         stiff.insert(0, ei[:1])
         arc.insert(0, nodes[0])
@@ -307,12 +310,26 @@ def _hot_spot_bending(model, r: np.ndarray):
     if bnd.top_clamped:
         d = np.asarray(bnd.top_clamp_direction, dtype=float)
         pos.append(r[:, -1:] - d * s[-1])
+        ref.append(r_static[-1:] - d * s[-1])
         lengths.append([0.0])
         stiff.append(ei[-1:])
         arc.append(nodes[-1])
         pairs.append((n - 1, n - 1))
-    jb = joint_bending(np.concatenate(pos, axis=1), np.concatenate(lengths), np.concatenate(stiff))
+    jb = joint_bending(
+        np.concatenate(pos, axis=1),
+        np.concatenate(lengths),
+        np.concatenate(stiff),
+        static=np.concatenate(ref, axis=0),
+    )
     return np.asarray(jb.moment), np.asarray(arc, dtype=float), np.asarray(pairs, dtype=int)
+
+
+def _reference_shape(case: _Case) -> np.ndarray:
+    """The static shape of the result file, or the mean position over the window where
+    the file holds none (nodes, 3): the reference of displacements and section frames."""
+    if case.static_position is not None:
+        return case.static_position
+    return case.data["position"].mean(axis=0)
 
 
 def _hot_spot_loads(case: _Case, pairs: np.ndarray, arc: np.ndarray):
@@ -378,7 +395,9 @@ def _case_results(case: _Case, st: _Settings) -> dict:
             f"fatigue.corrosion_allowance = {st.corrosion_allowance:g} m: "
             f"leaves no wall (wall thickness {wall:g} m)"
         ) from None
-    moment, arc, pairs = _hot_spot_bending(case.model, case.data["position"])
+    moment, arc, pairs = _hot_spot_bending(
+        case.model, case.data["position"], _reference_shape(case)
+    )
     expect = case.arc["joints"]
     if expect.shape != arc.shape or not np.allclose(expect, arc, atol=1e-9 * arc.max()):
         raise ConfigError(f"{case.path}: its joints do not match the model's joints")
@@ -458,7 +477,7 @@ def _case_envelopes(case: _Case, hot: dict) -> dict:
     from vivjax.post.envelopes import motion_ad
 
     r = case.data["position"]
-    ref = case.static_position if case.static_position is not None else r.mean(axis=0)
+    ref = _reference_shape(case)
     series = {
         "effective_tension": case.data["effective_tension"],
         "bending_moment": case.data["bending_moment"],

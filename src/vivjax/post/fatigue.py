@@ -37,8 +37,8 @@ _SOURCE = "DNVGL-RP-C203, Fatigue design of offshore steel structures, April 201
 
 # name: (m1, log a1, log a2, k), m2 = 5. Tables 2-1 (air, slope change at N = 1e7) and
 # 2-2 (seawater with cathodic protection, slope change at N = 1e6); k is the thickness
-# exponent of Tables 2-1 and 2-2 (the k column is to check against the standard; the log a
-# values are checked in the tests against the fatigue limits the tables print).
+# exponent, the same in both tables (the log a values are checked in the tests against the
+# fatigue limits the tables print).
 _AIR = {
     "B1": (4.0, 15.117, 17.146, 0.00),
     "B2": (4.0, 14.885, 16.856, 0.00),
@@ -71,23 +71,23 @@ _SEAWATER_CP = {
     "W2": (3.0, 10.707, 13.845, 0.25),
     "W3": (3.0, 10.570, 13.617, 0.25),
 }
-# Table 2-4, free corrosion: one slope m = 3 for all N; log a. The thickness exponent is
-# taken from Table 2-1 (to check against the standard).
+# Table 2-4, free corrosion: one slope m = 3 for all N; log a and the thickness exponent k
+# of that table (larger than in air for C and C1: 0.15 against 0.05 and 0.10).
 _FREE_CORROSION = {
-    "B1": 12.436,
-    "B2": 12.262,
-    "C": 12.115,
-    "C1": 11.972,
-    "C2": 11.824,
-    "D": 11.687,
-    "E": 11.533,
-    "F": 11.378,
-    "F1": 11.222,
-    "F3": 11.068,
-    "G": 10.921,
-    "W1": 10.784,
-    "W2": 10.630,
-    "W3": 10.493,
+    "B1": (12.436, 0.00),
+    "B2": (12.262, 0.00),
+    "C": (12.115, 0.15),
+    "C1": (11.972, 0.15),
+    "C2": (11.824, 0.15),
+    "D": (11.687, 0.20),
+    "E": (11.533, 0.20),
+    "F": (11.378, 0.25),
+    "F1": (11.222, 0.25),
+    "F3": (11.068, 0.25),
+    "G": (10.921, 0.25),
+    "W1": (10.784, 0.25),
+    "W2": (10.630, 0.25),
+    "W3": (10.493, 0.25),
 }
 
 ENVIRONMENTS = ("air", "seawater_cp", "free_corrosion")
@@ -149,9 +149,9 @@ def sn_curve(name: str, environment: str = "air") -> SNCurve:
 
     ``environment``: ``"air"`` (Table 2-1, m1 then m2 = 5 above N = 1e7; m1 = 4 for B1 and
     B2, 3 otherwise), ``"seawater_cp"`` (Table 2-2, seawater with cathodic protection,
-    slope change at N = 1e6) or ``"free_corrosion"`` (Table 2-4, m = 3 for all N). The
-    thickness exponents k (and their use for free corrosion, as in air) are to check
-    against the standard; later editions may differ (docs/fatigue.md).
+    slope change at N = 1e6) or ``"free_corrosion"`` (Table 2-4, m = 3 for all N), each
+    with the thickness exponent k of its own table. The values are those of the April 2016
+    edition; later editions differ (docs/fatigue.md).
     """
     if environment == "air":
         table, n_switch = _AIR, 1.0e7
@@ -160,7 +160,8 @@ def sn_curve(name: str, environment: str = "air") -> SNCurve:
     elif environment == "free_corrosion":
         if name not in _FREE_CORROSION:
             raise KeyError(f"S-N curve {name!r}: choose one of {sorted(_FREE_CORROSION)}")
-        return SNCurve(name, environment, 3.0, _FREE_CORROSION[name], k=_AIR[name][3])
+        log_a, k = _FREE_CORROSION[name]
+        return SNCurve(name, environment, 3.0, log_a, k=k)
     else:
         raise ValueError(f"environment = {environment!r}: choose one of {ENVIRONMENTS}")
     if name not in table:

@@ -233,6 +233,34 @@ def _unit(v):
     return v / jnp.where(safe_norm(v) > 0, safe_norm(v), 1.0)[..., None]
 
 
+def _transport(v, a, b):
+    """Rotate ``v`` by the smallest rotation that takes unit vector ``a`` to unit vector ``b``
+    (Rodrigues with w = a x b, c = a . b):  R v = v + w x v + w x (w x v) / (1 + c).
+    Smooth in a and b everywhere except a = -b; R a = b and R keeps lengths and angles."""
+    w = cross(a, b)
+    c = jnp.sum(a * b, axis=-1)[..., None]
+    return v + cross(w, v) + cross(w, cross(w, v)) / (1.0 + c)
+
+
+def _bisector_tangents(r):
+    d = r[..., 1:, :] - r[..., :-1, :]
+    t = _unit(d)
+    return d, t[..., :-1, :], t[..., 1:, :]
+
+
+def _reference_axis(tj, reference, fallback):
+    """e1 from a global direction: the part of ``reference`` normal to ``tj``, normalised,
+    or of ``fallback`` where that part is shorter than 1e-8."""
+
+    def normal_part(v):
+        v = jnp.asarray(v, dtype=tj.dtype)
+        return v - jnp.sum(v * tj, axis=-1)[..., None] * tj
+
+    ref, fb = normal_part(reference), normal_part(fallback)
+    use_ref = safe_norm(ref) > 1e-8
+    return _unit(jnp.where(use_ref[..., None], ref, fb))
+
+
 @partial(jax.jit, static_argnames=("reference", "fallback"))
 def joint_bending(
     r,
@@ -240,6 +268,7 @@ def joint_bending(
     bending_stiffness=None,
     reference=(0.0, 0.0, 1.0),
     fallback=(1.0, 0.0, 0.0),
+    static=None,
 ) -> JointBending:
     """Biaxial curvature and moment at each joint from node positions ``r`` (..., N + 1, 3).
 
@@ -259,30 +288,36 @@ def joint_bending(
     as in :func:`vivjax.physics.structure.joint_stiffness` (EI itself for a uniform riser);
     it is None when EI is not given.
 
-    Section frame: t = (t1 + t2) / |t1 + t2|; e1 = the part of ``reference`` (global +z)
-    normal to t, normalised; where that part is shorter than 1e-8 (a vertical joint) the
-    part of ``fallback`` (+x) is used; e2 = t x e1. kappa_b is normal to both tangents and
-    so lies in the (e1, e2) plane. For a riser that is vertical everywhere, +z makes e1
-    follow the small tilt of each joint; ``reference=(1, 0, 0)`` gives a steadier frame.
+    Section frame, t = (t1 + t2) / |t1 + t2| the joint tangent and e2 = t x e1:
+
+    - with ``static`` (N + 1, 3), the node positions of a reference shape (normally the
+      static equilibrium), the frame is fixed to the pipe wall: e1 is the reference
+      shape's e1 (built from ``reference`` as below) carried to the current tangent by the
+      smallest rotation that takes the reference tangent t_s to t (parallel transport,
+      R v = v + w x v + w x (w x v) / (1 + t_s . t), w = t_s x t). The model has no torsion,
+      so a point at angle theta stays the same point of the wall however the joint sways;
+      this is the frame to count fatigue in;
+    - without it, e1 is the part of ``reference`` (global +z) normal to t, normalised, and
+      the part of ``fallback`` (+x) where that is shorter than 1e-8 (a vertical joint).
+      That frame turns with the direction of each joint's tilt: on a near-vertical joint a
+      point at angle theta moves around the wall as the pipe sways.
+
+    kappa_b is normal to both tangents and so lies in the (e1, e2) plane.
     """
     r = jnp.asarray(r)
-    d = r[..., 1:, :] - r[..., :-1, :]
-    t = _unit(d)
-    t1, t2 = t[..., :-1, :], t[..., 1:, :]
+    d, t1, t2 = _bisector_tangents(r)
     kb = 2.0 * cross(t1, t2) / (1.0 + jnp.sum(t1 * t2, axis=-1))[..., None]
     n_seg = d.shape[-2]
     l0 = jnp.broadcast_to(jnp.asarray(segment_length, dtype=r.dtype), (n_seg,))
     lj = 0.5 * (l0[:-1] + l0[1:])
     kvec = kb / lj[:, None]
     tj = _unit(t1 + t2)
-
-    def normal_part(v):
-        v = jnp.asarray(v, dtype=r.dtype)
-        return v - jnp.sum(v * tj, axis=-1)[..., None] * tj
-
-    ref, fb = normal_part(reference), normal_part(fallback)
-    use_ref = safe_norm(ref) > 1e-8
-    e1 = _unit(jnp.where(use_ref[..., None], ref, fb))
+    if static is None:
+        e1 = _reference_axis(tj, reference, fallback)
+    else:
+        _, s1, s2 = _bisector_tangents(jnp.asarray(static, dtype=r.dtype))
+        ts = _unit(s1 + s2)
+        e1 = _unit(_transport(_reference_axis(ts, reference, fallback), ts, tj))
     e2 = cross(tj, e1)
     ksec = jnp.stack([jnp.sum(kvec * e1, axis=-1), jnp.sum(kvec * e2, axis=-1)], axis=-1)
     moment = None
