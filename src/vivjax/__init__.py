@@ -48,6 +48,7 @@ _PUBLIC: dict[str, str] = {
     "Seabed": "vivjax.model",
     "Environment": "vivjax.model",
     "Hydrodynamics": "vivjax.model",
+    "StructuralDamping": "vivjax.model",
     "check_switches": "vivjax.model",
     "with_switches": "vivjax.model",
     # solvers
@@ -56,6 +57,8 @@ _PUBLIC: dict[str, str] = {
     "StaticsError": "vivjax.solvers.statics",
     "solve_modes": "vivjax.solvers.modes",
     "Modes": "vivjax.solvers.modes",
+    "with_structural_damping": "vivjax.solvers.modes",
+    "rayleigh_coefficients": "vivjax.physics.damping",
     "simulate": "vivjax.solvers.simulate",
     "solve_dynamics": "vivjax.solvers.simulate",
     "initial_state": "vivjax.solvers.simulate",

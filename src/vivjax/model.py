@@ -172,8 +172,32 @@ class Hydrodynamics(eqx.Module):
     drag_factor: Float[Array, ""]
 
 
+class StructuralDamping(eqx.Module):
+    """Structural damping given per mode or as Rayleigh coefficients (config
+    ``riser.damping``): ``modal`` zeta applied to every mode, ``alpha`` (1/s) and ``beta``
+    (s) of C = alpha M + beta K, both about the static state.
+
+    ``matrix`` is the dense damping matrix (N s/m) over the node DOFs flattened node by
+    node (3 (N + 1) square), zero on the prescribed DOFs, which
+    :func:`vivjax.solvers.modes.with_structural_damping` assembles from the stiffness and
+    mass at the static state (:mod:`vivjax.physics.damping`); None until then, and the
+    dynamics refuse a model whose matrix is missing. ``modal``, ``alpha`` and ``beta``
+    stay as leaves for the step bounds (:func:`vivjax.solvers.verlet.damping_rate_bound`);
+    the forces use the matrix only.
+    """
+
+    modal: Float[Array, ""]
+    alpha: Float[Array, ""]
+    beta: Float[Array, ""]
+    matrix: Float[Array, "dofs dofs"] | None = None
+
+
 class Model(eqx.Module):
-    """A complete riser model: a pytree whose numeric leaves can be vmapped or differentiated."""
+    """A complete riser model: a pytree whose numeric leaves can be vmapped or differentiated.
+
+    ``structural_damping`` is None without modal or Rayleigh damping (the right-hand side
+    then skips it: the switch is the pytree's structure, static like ``section.damped``).
+    """
 
     section: Section
     fluid: InternalFluid
@@ -181,6 +205,7 @@ class Model(eqx.Module):
     environment: Environment
     hydrodynamics: Hydrodynamics
     lift_model: AbstractLiftModel
+    structural_damping: StructuralDamping | None = None
 
     @property
     def n_segments(self) -> int:
@@ -244,14 +269,27 @@ def check_switches(model: Model) -> None:
 
 
 def with_switches(
-    model: Model, *, damped: bool | None = None, flowing: bool | None = None
+    model: Model,
+    *,
+    damped: bool | None = None,
+    flowing: bool | None = None,
+    structural_damping: bool | None = None,
 ) -> Model:
     """``model`` with the static force switches ``section.damped`` and ``fluid.flowing``
     set (None keeps one as it is). Static fields are not pytree leaves, so
-    ``eqx.tree_at`` cannot set them; this rebuilds the two sub-modules instead."""
+    ``eqx.tree_at`` cannot set them; this rebuilds the two sub-modules instead.
+    ``structural_damping=True`` gives a model without modal or Rayleigh damping a zero
+    :class:`StructuralDamping` (its matrix still to be assembled), so that it has the
+    structure of models with it."""
     section, fluid = model.section, model.fluid
     if damped is not None:
         section = dataclasses.replace(section, damped=bool(damped))
     if flowing is not None:
         fluid = dataclasses.replace(fluid, flowing=bool(flowing))
-    return eqx.tree_at(lambda m: (m.section, m.fluid), model, (section, fluid))
+    model = eqx.tree_at(lambda m: (m.section, m.fluid), model, (section, fluid))
+    if structural_damping and model.structural_damping is None:
+        zero = jnp.zeros((), dtype=model.section.length.dtype)
+        model = dataclasses.replace(
+            model, structural_damping=StructuralDamping(modal=zero, alpha=zero, beta=zero)
+        )
+    return model

@@ -22,7 +22,7 @@ from vivjax.io.results_file import ResultWriter, write_static_file
 from vivjax.physics.dynamics import State
 from vivjax.physics.structure import joint_arc_length
 from vivjax.post.quantities import batched_dynamic_results, static_results
-from vivjax.solvers.modes import Modes, solve_modes
+from vivjax.solvers.modes import Modes, solve_modes, with_structural_damping
 from vivjax.solvers.simulate import SimulationError, initial_state, simulate
 from vivjax.solvers.statics import StaticSolution, solve_statics
 
@@ -88,7 +88,8 @@ def run_modes(config: Config, count: int) -> tuple[StaticsOutcome, Modes]:
 
 def modes_summary(modes: Modes) -> str:
     f = ", ".join(f"{x:.5g}" for x in modes.frequency)
-    return f"natural frequencies [Hz]: {f}"
+    z = ", ".join(f"{x:.3g}" for x in modes.damping_ratio)
+    return f"natural frequencies [Hz]: {f}\nstructural damping ratios [fraction of critical]: {z}"
 
 
 class RunInterrupted(Exception):  # noqa: N818 - a request, not an error
@@ -125,6 +126,7 @@ def run_dynamics(
     if resume:
         writer, ck = ResultWriter.resume(path, config.text, inputs)
     out = run_statics(config)
+    out.model = with_structural_damping(out.model, out.solution.position)
     if on_statics is not None:
         on_statics(out)
     model, st = out.model, out.settings

@@ -8,6 +8,9 @@ axial C = zeta_a l0 sqrt(EA m_t) (N s), critical for the axial mode of one segme
 two half masses (spring EA / l0, reduced mass m_t l0 / 4); bending
 c_b = 2 zeta_b sqrt(k I_r) (N m s) with I_r = m_t l0^3 / 6 the reduced rotational inertia of
 two segments turning about their joint (m_t: structure + contents per length).
+``riser.damping`` (modal ratio, Rayleigh alpha and beta) becomes
+:class:`vivjax.model.StructuralDamping` without its matrix, which needs the static state
+(:func:`vivjax.solvers.modes.with_structural_damping`).
 
 The stress-free reference shape, which statics starts from, is the straight line between
 the two end positions with equal segments.
@@ -33,6 +36,7 @@ from vivjax.model import (
     Model,
     Seabed,
     Section,
+    StructuralDamping,
 )
 from vivjax.physics.builtin_tables import builtin_table_names, excitation_table
 from vivjax.physics.coefficients import COEFFICIENT_KEYS, CoefficientTable, aspect_ratio_factor
@@ -385,6 +389,12 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         turbulence_intensity=_f(hyd_c["turbulence_intensity"]),
         drag_factor=_f(drag_factor),
     )
+    damping_c = riser["damping"]
+    structural = None
+    if any(damping_c[key] > 0 for key in ("modal", "alpha", "beta")):
+        structural = StructuralDamping(
+            modal=_f(damping_c["modal"]), alpha=_f(damping_c["alpha"]), beta=_f(damping_c["beta"])
+        )
     model = Model(
         section=section,
         fluid=fluid,
@@ -392,6 +402,7 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         environment=environment,
         hydrodynamics=hydro,
         lift_model=_lift_model(hyd_c["lift_model"], n, config.base_dir),
+        structural_damping=structural,
     )
     zeta_b = riser["bending_damping_ratio"]
     if zeta_b > 0:

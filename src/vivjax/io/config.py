@@ -122,6 +122,27 @@ SCHEMA: dict = {
         "bending_damping_ratio": _pos(
             "fraction of critical damping of one joint's bending mode", "", 0.0, False
         ),
+        "damping": {
+            "modal": Key(
+                "float",
+                0.0,
+                "",
+                "damping ratio (fraction of critical, 0 <= zeta < 1) of every mode about "
+                "the static state; adds to the element ratios and Rayleigh "
+                "(docs/theory.md#structural-damping)",
+                minimum=0.0,
+                maximum=1.0,
+                exclusive_maximum=True,
+            ),
+            "alpha": _pos(
+                "Rayleigh damping C = alpha M + beta K about the static state: the mass "
+                "coefficient (vivjax.rayleigh_coefficients gives a ratio at two frequencies)",
+                "1/s",
+                0.0,
+                False,
+            ),
+            "beta": _pos("Rayleigh damping: the stiffness coefficient", "s", 0.0, False),
+        },
         "mass_per_length": _pos("override: structural mass per length", "kg/m", None),
         "axial_stiffness": _pos("override: axial stiffness EA", "N", None),
         "bending_stiffness": _pos(

@@ -199,6 +199,11 @@ def write_modes_group(f, modes):
     fr = g.create_dataset("frequency", data=modes.frequency)
     fr.attrs.update(units="Hz", long_name="natural frequency")
     _attach(fr, [idx])
+    zeta = g.create_dataset("damping_ratio", data=modes.damping_ratio)
+    zeta.attrs.update(
+        units="1", long_name="structural damping ratio of the mode, fraction of critical"
+    )
+    _attach(zeta, [idx])
     sh = g.create_dataset("shape", data=modes.shape)
     sh.attrs.update(units="1", long_name="mode shape, largest displacement 1")
     sh.dims[0].attach_scale(idx)

@@ -52,8 +52,8 @@ class Key:
     """One config key: kind, default, unit, description and optional bounds or choices.
 
     ``kind`` is one of float, int, bool, str, vec3, floats, strs, node, coefficient, path,
-    number_or_str. ``minimum``/``maximum`` bound numbers (``exclusive_minimum`` makes the
-    lower bound strict); ``choices`` lists the allowed strings.
+    number_or_str. ``minimum``/``maximum`` bound numbers (``exclusive_minimum`` and
+    ``exclusive_maximum`` make the bounds strict); ``choices`` lists the allowed strings.
     """
 
     kind: str
@@ -64,6 +64,7 @@ class Key:
     minimum: float | None = None
     exclusive_minimum: bool = False
     maximum: float | None = None
+    exclusive_maximum: bool = False
 
 
 def positive(doc: str, unit: str, default=REQUIRED, strict: bool = True) -> Key:
@@ -115,8 +116,11 @@ def _check_bounds(key: Key, value, name: str) -> str | None:
             return f"{name} = {show(value)}: must be > {key.minimum:g}"
         if not key.exclusive_minimum and value < key.minimum:
             return f"{name} = {show(value)}: must be >= {key.minimum:g}"
-    if key.maximum is not None and value > key.maximum:
-        return f"{name} = {show(value)}: must be <= {key.maximum:g}"
+    if key.maximum is not None:
+        if key.exclusive_maximum and value >= key.maximum:
+            return f"{name} = {show(value)}: must be < {key.maximum:g}"
+        if not key.exclusive_maximum and value > key.maximum:
+            return f"{name} = {show(value)}: must be <= {key.maximum:g}"
     return None
 
 

@@ -6,7 +6,8 @@ Kane's method with the node velocities as generalised speeds is Newton's law per
 
 M_i = m_i I + (half the added-mass matrices of the adjacent segments), m_i half of the
 adjacent segments' structure and contents mass. F_i adds up (see docs/theory.md):
-elastic -dU/dr and damping -dR/dv (:mod:`vivjax.physics.structure`), the pressure part
+elastic -dU/dr and damping -dR/dv (:mod:`vivjax.physics.structure`), modal and Rayleigh
+damping -C v (:mod:`vivjax.physics.damping`), the pressure part
 of the effective tension, gravity and buoyancy, Morison drag and Froude-Krylov
 (:mod:`vivjax.physics.hydrodynamics`), lift (:mod:`vivjax.physics.lift`), internal flow
 (:mod:`vivjax.physics.internal_flow`), seabed contact, elastic supports and point loads.
@@ -26,6 +27,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from vivjax.model import Model
+from vivjax.physics.damping import structural_damping_forces
 from vivjax.physics.hydrodynamics import added_mass_coefficient, morison_forces, segment_flow
 from vivjax.physics.internal_flow import internal_flow_parts
 from vivjax.physics.node_mass import NodeMass
@@ -139,6 +141,8 @@ def internal_parts(model: Model, r, v, at_rest: bool = False):
     damped = not at_rest and model.section.damped
     pulls = structural_pulls(model, r, v if damped else None) + pressure_pulls(model, r)
     nodes = seabed_forces(model, r, v) + support_forces(model, r, v)
+    if not at_rest and model.structural_damping is not None:
+        nodes = nodes + structural_damping_forces(model, v)
     loads = jnp.zeros_like(pulls)
     if model.fluid.flowing:
         flow_pulls, loads, flow_ends = internal_flow_parts(model, r, v)
@@ -151,7 +155,8 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
 
     ``at_rest=True`` (statics, modes) leaves out the damping forces, which vanish at v = 0,
     to keep the compiled statics small; so does an undamped section (``section.damped``
-    false), where they are identically zero. A model without internal flow
+    false), where they are identically zero, and a model without modal or Rayleigh
+    damping (``structural_damping`` None). A model without internal flow
     (``fluid.flowing`` false) leaves out the internal-flow forces.
     """
     pulls, loads, nodes = internal_parts(model, r, v, at_rest)

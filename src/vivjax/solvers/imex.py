@@ -73,12 +73,13 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from vivjax.model import Model
+from vivjax.physics.damping import structural_rate_bound
 from vivjax.physics.dynamics import State, accelerations, apply_constraints, prescribed_motion, rhs
 from vivjax.physics.lift import lift_corrector, lift_predictor
 from vivjax.physics.node_mass import NodeMass
 from vivjax.physics.stencils import differences, midpoints
 from vivjax.physics.structure import axial_pair_forces, pressure_tension, segment_geometry
-from vivjax.solvers.verlet import frequency_bound
+from vivjax.solvers.verlet import frequency_bound, highest_frequency_bound, stable_step_limit
 
 
 class _Rates(eqx.Module):
@@ -269,6 +270,19 @@ def default_time_step(
     velocity Verlet's stability limit for the explicitly treated (transverse) dynamics,
     not the axial wave. ``max_step`` (50 ms, 400 steps per 20 s wave or vessel period)
     bounds the step for accuracy on short, stiffly-bent or lightly tensioned lines whose
-    transverse bound alone would allow long steps."""
-    bound = safety * 2.0 / transverse_frequency_bound(model, position, tension_factor, t)
+    transverse bound alone would allow long steps.
+
+    Modal and Rayleigh damping (``model.structural_damping``) is explicit here, also on
+    the axial modes, whose stiffness is implicit: on x'' + gamma x' + omega^2 x = 0 with
+    omega^2 trapezoidal and gamma explicit the scheme is stable for gamma h < 1 whatever
+    omega h. The limit is then 2 / (sqrt(omega_t^2 + gamma^2) + gamma) (below 1 / gamma)
+    with gamma from :func:`vivjax.physics.damping.structural_rate_bound` at the axial
+    bound :func:`vivjax.solvers.verlet.highest_frequency_bound`: a stiffness-proportional
+    beta damps the axial modes at beta omega^2 and shortens the step accordingly."""
+    omega_t = transverse_frequency_bound(model, position, tension_factor, t)
+    if model.structural_damping is None:
+        bound = safety * 2.0 / omega_t
+    else:
+        gamma = structural_rate_bound(model, highest_frequency_bound(model))
+        bound = safety * stable_step_limit(omega_t, gamma)
     return jnp.minimum(bound, max_step)

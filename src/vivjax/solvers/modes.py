@@ -9,10 +9,18 @@ loads; current drag and follower terms make it slightly not). Damping and the gy
 (Coriolis) term of internal flow are left out of the modes: they do not move the
 divergence point (omega -> 0) of a pipe conveying fluid, where the centrifugal term in K
 lowers the stiffness (Paidoussis, Fluid-Structure Interactions, vol. 1, ch. 3).
+
+Each mode's structural damping ratio is zeta_n = phi_n^T C phi_n / (2 omega_n) with phi_n
+M*-orthonormal and C the linearised structural damping at the equilibrium: the element
+dampers and the elastic supports' dampers (C = -dF/dv by forward-mode autodiff at v = 0)
+plus the modal and Rayleigh damping matrix (:mod:`vivjax.physics.damping`). Fluid damping
+(drag) and the seabed's damper are not counted. :func:`with_structural_damping` assembles
+that matrix from the same K and M* for the dynamics.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import equinox as eqx
@@ -22,8 +30,11 @@ import numpy as np
 import scipy.linalg
 
 from vivjax._precision import require_x64
-from vivjax.model import check_switches
+from vivjax.model import Model, check_switches
+from vivjax.physics.damping import damping_matrix, embed
 from vivjax.physics.dynamics import apply_constraints, external_forces, node_forces
+from vivjax.physics.stencils import node_differences
+from vivjax.physics.structure import structural_pulls
 from vivjax.solvers.statics import _free_index, _still_model
 
 
@@ -32,6 +43,7 @@ class Modes:
     frequency: np.ndarray  # (K,) Hz, ascending
     shape: np.ndarray  # (K, nodes, 3), each scaled to a largest displacement of 1
     asymmetry: float  # |K - K^T| / |K|, a check on the symmetrisation
+    damping_ratio: np.ndarray  # (K,) structural damping ratio of each mode (module docstring)
 
 
 @eqx.filter_jit
@@ -52,20 +64,68 @@ def _stiffness_mass(model, r, free):
     return k, blocks[free][:, free]
 
 
+@eqx.filter_jit
+def _structural_matrix(k, m, sd, free, size: int):
+    return embed(damping_matrix(k, m, sd.modal, sd.alpha, sd.beta), free, size)
+
+
+def with_structural_damping(model: Model, r_static) -> Model:
+    """``model`` with its modal and Rayleigh damping matrix
+    (:class:`vivjax.model.StructuralDamping`) assembled at the equilibrium ``r_static``
+    (nodes, 3), from the stiffness and mass that :func:`solve_modes` uses; unchanged
+    without ``model.structural_damping``. Call it between the statics and the dynamics."""
+    sd = model.structural_damping
+    if sd is None:
+        return model
+    require_x64()
+    still = _still_model(model)
+    free = jnp.asarray(_free_index(model))
+    k, m = _stiffness_mass(still, jnp.asarray(r_static), free)
+    c = _structural_matrix(k, m, sd, free, 3 * model.n_nodes)
+    return dataclasses.replace(model, structural_damping=dataclasses.replace(sd, matrix=c))
+
+
+@eqx.filter_jit
+def _element_damping(model, r, free):
+    """C = -dF/dv (free DOFs) of the element dampers and the supports' dampers at r."""
+    sec = model.section
+
+    def force(x):
+        v = jnp.zeros_like(r).reshape(-1).at[free].set(x).reshape(r.shape)
+        f = -model.boundary.support_damping * v
+        if sec.damped:
+            f = f + node_differences(structural_pulls(model, r, v) - structural_pulls(model, r))
+        return f.reshape(-1)[free]
+
+    return -jax.jacfwd(force)(jnp.zeros(free.shape[0], dtype=r.dtype))
+
+
 def solve_modes(model, r_static, count: int = 10) -> Modes:
-    """The ``count`` lowest modes about the equilibrium ``r_static`` (nodes, 3)."""
+    """The ``count`` lowest modes about the equilibrium ``r_static`` (nodes, 3), with their
+    structural damping ratios (module docstring)."""
     require_x64()
     check_switches(model)
+    sd = model.structural_damping
     model = _still_model(model)
     free = _free_index(model)
     r = jnp.asarray(r_static)
     k, m = _stiffness_mass(model, r, jnp.asarray(free))
-    k, m = np.asarray(k), np.asarray(m)
+    c = _element_damping(model, r, jnp.asarray(free))
+    if sd is not None:
+        full = sd.matrix
+        if full is None:
+            full = _structural_matrix(k, m, sd, jnp.asarray(free), 3 * model.n_nodes)
+        c = c + full[jnp.asarray(free)][:, jnp.asarray(free)]
+    k, m, c = np.asarray(k), np.asarray(m), np.asarray(c)
     asym = float(np.linalg.norm(k - k.T) / max(np.linalg.norm(k), 1e-300))
     ks = 0.5 * (k + k.T)
     count = min(count, len(free))
     w2, vec = scipy.linalg.eigh(ks, m, subset_by_index=[0, count - 1])
     freq = np.sqrt(np.maximum(w2, 0.0)) / (2.0 * np.pi)
+    omega = 2.0 * np.pi * freq
+    modal_c = np.einsum("in,ij,jn->n", vec, c, vec)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(omega > 0, modal_c / (2.0 * omega), np.nan)
     n = r.shape[0]
     shapes = np.zeros((count, 3 * n))
     shapes[:, free] = vec.T
@@ -73,4 +133,4 @@ def solve_modes(model, r_static, count: int = 10) -> Modes:
     peak = np.max(np.abs(shapes), axis=(1, 2), keepdims=True)
     idx = np.argmax(np.abs(shapes.reshape(count, -1)), axis=1)
     sign = np.sign(shapes.reshape(count, -1)[np.arange(count), idx])[:, None, None]
-    return Modes(frequency=freq, shape=shapes / peak * sign, asymmetry=asym)
+    return Modes(frequency=freq, shape=shapes / peak * sign, asymmetry=asym, damping_ratio=ratio)

@@ -45,6 +45,7 @@ import jax
 import jax.numpy as jnp
 
 from vivjax.model import Model
+from vivjax.physics.damping import structural_rate_bound
 from vivjax.physics.dynamics import State, rates_and_lift_stiffness
 from vivjax.physics.lift import lift_corrector, lift_predictor
 from vivjax.physics.stencils import to_nodes
@@ -147,7 +148,10 @@ def damping_rate_bound(model: Model):
     contents mass only, as :func:`highest_frequency_bound`): the axial dampers C / l0 (N s/m,
     C the coefficient of the strain rate) of the two adjacent segments
     2 (C_left + C_right) / (l0 m_i), the joints' rotational dampers
-    c_j (N m s) 16 c_j / l0^2 and the supports' dampers. Zero for an undamped riser. The
+    c_j (N m s) 16 c_j / l0^2 and the supports' dampers; plus the modal and Rayleigh
+    damping's alpha + 2 zeta omega + beta omega^2 at omega = :func:`highest_frequency_bound`
+    (:func:`vivjax.physics.damping.structural_rate_bound`; the eigenvalues of M^-1 C of
+    that part, which needs no assembled matrix). Zero for an undamped riser. The
     seabed's contact damper is left out: it acts only on the nodes in contact, and counting
     it everywhere would shorten the step of every light riser; a heavily damped stiff
     seabed may need a smaller ``simulation.time_step``."""
@@ -157,7 +161,10 @@ def damping_rate_bound(model: Model):
     c_node = 4.0 * to_nodes(sec.axial_damping / l0)
     c_bend = 16.0 * jnp.max(sec.bending_damping, initial=0.0) / jnp.min(l0) ** 2
     c_sup = jnp.max(model.boundary.support_damping, axis=-1)
-    return jnp.max((c_node + c_bend + c_sup) / mass)
+    element = jnp.max((c_node + c_bend + c_sup) / mass)
+    if model.structural_damping is None:
+        return element
+    return element + structural_rate_bound(model, highest_frequency_bound(model))
 
 
 def stable_step_limit(omega, gamma):

@@ -1,8 +1,9 @@
 """Running a sweep: the plan, one chunk of cases as one compiled vmapped function, the driver.
 
 :func:`make_plan` builds every case's model (``config_from_dict`` + ``build_model``), sets
-the static force switches from all of them (``damped``, ``flowing``: on if any case needs
-them; a switch that is on where the forces vanish adds exact zeros) and checks that the
+the static force switches from all of them (``damped``, ``flowing``, modal and Rayleigh
+``structural_damping``: on if any case needs them; a switch that is on where the forces
+vanish adds exact zeros) and checks that the
 cases differ only in array values of equal shapes, naming the swept key that changes a
 static part otherwise. It fixes what every chunk shares: the solver, the constant step of
 ``verlet`` / ``imex`` (``simulation.time_step``, else the smallest default step over the
@@ -83,6 +84,7 @@ class Plan:
     chunk_cases: int
     keep: tuple[str, ...]
     time_series: bool
+    structural_damping: bool = False  # modal or Rayleigh damping in some case
 
     @property
     def times(self) -> np.ndarray:
@@ -139,7 +141,10 @@ def _static_change(sweep: Sweep, c: int, switched) -> str:
             raw = apply_values(sweep.base_raw, sweep.base.data, sweep.parameters, trial)
             m, _ = build_model(config_from_dict(raw, sweep.base.base_dir, text=""))
             m = with_switches(
-                m, damped=switched[0].section.damped, flowing=switched[0].fluid.flowing
+                m,
+                damped=switched[0].section.damped,
+                flowing=switched[0].fluid.flowing,
+                structural_damping=switched[0].structural_damping is not None,
             )
             if _signature(m) != _signature(switched[0]):
                 culprit.append(i)
@@ -158,7 +163,9 @@ def make_plan(sweep: Sweep) -> tuple[Plan, list]:
     built = [build_case(sweep, c) for c in range(sweep.n_cases)]
     damped = any(m.section.damped for _, m, _ in built)
     flowing = any(m.fluid.flowing for _, m, _ in built)
-    built = [(cfg, with_switches(m, damped=damped, flowing=flowing), st) for cfg, m, st in built]
+    structural = any(m.structural_damping is not None for _, m, _ in built)
+    switches = dict(damped=damped, flowing=flowing, structural_damping=structural)
+    built = [(cfg, with_switches(m, **switches), st) for cfg, m, st in built]
     switched = [m for _, m, _ in built]
     sig = _signature(switched[0])
     for c in range(1, sweep.n_cases):
@@ -212,6 +219,7 @@ def make_plan(sweep: Sweep) -> tuple[Plan, list]:
         chunk_cases=sweep.chunk_cases,
         keep=sweep.keep,
         time_series=sweep.save_time_series,
+        structural_damping=structural,
     )
     return plan, built
 
@@ -327,6 +335,8 @@ def run_chunk(sweep: Sweep, index: int, plan: Plan, built: list | None = None) -
     """Responses of chunk ``index`` as NumPy arrays (leading axis: its cases), with
     ``cases`` (flat indices) and ``ok``. ``built`` is :func:`make_plan`'s list (else each
     case is built again, as on a worker)."""
+    from vivjax.solvers.modes import with_structural_damping
+
     require_x64()
     cases = list(sweep.chunk(index))
     models, y0s, ok_statics = [], [], []
@@ -335,9 +345,14 @@ def run_chunk(sweep: Sweep, index: int, plan: Plan, built: list | None = None) -
             cfg, model, st = built[c]
         else:
             cfg, model, st = build_case(sweep, c)
-            model = with_switches(model, damped=plan.damped, flowing=plan.flowing)
+            model = with_switches(
+                model,
+                damped=plan.damped,
+                flowing=plan.flowing,
+                structural_damping=plan.structural_damping,
+            )
         position, ok = _statics(cfg, model, st)
-        models.append(model)
+        models.append(with_structural_damping(model, position))
         y0s.append(initial_state(model, jnp.asarray(position)))
         ok_statics.append(ok)
     size = chunk_size(sweep)
