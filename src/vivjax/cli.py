@@ -5,16 +5,22 @@ answer at once; each verb's handler is imported when it runs. The CLI turns on f
 (the library itself does not) and JAX's persistent compilation cache, and turns every
 error into lines on stderr without a traceback (``--debug`` shows it): exit status 2 for
 bad input (:class:`vivjax.errors.UserError`: configs, files, options), 1 for a run that
-failed (:class:`vivjax.errors.RunError`, I/O errors), 130 after Ctrl-C.
+failed (:class:`vivjax.errors.RunError`, I/O errors), 130 after Ctrl-C or SIGTERM (SIGTERM
+is turned into the same ``KeyboardInterrupt`` as Ctrl-C, so a job stopped by a batch
+system ends with its message too; the long jobs stop cleanly at their next safe point,
+:class:`vivjax.interrupts.StopRequest`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import importlib
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from vivjax._version import __version__
@@ -200,8 +206,30 @@ def _error_lines(err: BaseException) -> list[str]:
     return lines
 
 
+def _terminated(signum, frame):
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM raises ``KeyboardInterrupt`` for the life of the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    with _sigterm_as_interrupt():
+        return _main(args, argv)
+
+
+def _main(args, argv) -> int:
     debug = getattr(args, "debug", False)
     from vivjax.errors import RunError, UserError
 

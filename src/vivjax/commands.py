@@ -3,7 +3,8 @@
 Each handler takes the parsed arguments of :mod:`vivjax.cli`, prints a summary and every
 file it wrote, and returns the exit status. Outputs are checked before any work: not a
 folder, not an input of the command (the config or a file it names), in an existing
-folder, and written by one process at a time (:class:`vivjax.io.files.OutputLock`).
+folder, and written by one process at a time (:func:`vivjax.io.files.claim_output`, the
+rule of every verb).
 ``vivjax run`` stops cleanly on Ctrl-C or SIGTERM after the chunk being computed is
 written, and says how to resume.
 """
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from vivjax.interrupts import StopRequest
 from vivjax.io.config import ConfigError, config_warnings, default_config_path, load_config
-from vivjax.io.files import OutputLock, check_output
+from vivjax.io.files import claim_output
 
 DEFAULT_SUFFIX = {"run": ".h5", "statics": ".statics.h5", "modes": ".modes.h5"}
 
@@ -34,11 +35,13 @@ def default_output(config_path: str | None, verb: str) -> Path:
     return Path(stem + DEFAULT_SUFFIX[verb])
 
 
-def _output(args, config, verb: str) -> Path:
+def _output(args, config, verb: str):
+    """:func:`claim_output` of the verb's output, the config and the files it names being
+    the inputs."""
     from vivjax.io.build import input_files
 
     out = Path(args.output) if args.output else default_output(args.config, verb)
-    return check_output(out, [config.source, *input_files(config)])
+    return claim_output(out, [config.source, *input_files(config)])
 
 
 def check_from_args(args) -> int:
@@ -54,8 +57,7 @@ def statics_from_args(args) -> int:
     from vivjax import pipeline
 
     _, config = _config(args)
-    out_path = _output(args, config, "statics")
-    with OutputLock(out_path):
+    with _output(args, config, "statics") as out_path:
         out = pipeline.run_statics(config)
         print(pipeline.statics_summary(out), flush=True)
         pipeline.write_statics(config, out_path, out)
@@ -69,8 +71,7 @@ def modes_from_args(args) -> int:
     if args.count < 1:
         raise ConfigError(f"--count = {args.count}: must be at least 1")
     _, config = _config(args)
-    out_path = _output(args, config, "modes")
-    with OutputLock(out_path):
+    with _output(args, config, "modes") as out_path:
         out, modes = pipeline.run_modes(config, args.count)
         print(pipeline.statics_summary(out))
         print(pipeline.modes_summary(modes), flush=True)
@@ -84,15 +85,14 @@ def run_from_args(args) -> int:
     from vivjax.solvers.simulate import SimulationError
 
     config_path, config = _config(args)
-    out_path = _output(args, config, "run")
-    resume_hint = (
-        f"vivjax run {config_path if args.config else ''} -o {out_path} --resume"
-    ).replace("  ", " ")
 
     def on_statics(out):
         print(pipeline.statics_summary(out), flush=True)
 
-    with OutputLock(out_path), StopRequest("the current chunk") as stop:
+    with _output(args, config, "run") as out_path, StopRequest("the current chunk") as stop:
+        resume_hint = (
+            f"vivjax run {config_path if args.config else ''} -o {out_path} --resume"
+        ).replace("  ", " ")
         try:
             _, summary = pipeline.run_dynamics(
                 config,

@@ -5,7 +5,9 @@
 :func:`synth_main` are the same steps for scripts. Each returns a process exit status: 0
 success, 1 the computation failed (a fit stopped on a non-finite loss, a synthetic run's
 solve ran out of steps), 2 a config, record or option problem, 130 a fit stopped by
-Ctrl-C or SIGTERM (after its iteration in progress; the checkpoint resumes it). Every
+Ctrl-C or SIGTERM (after its iteration in progress; the checkpoint resumes it). The
+output goes through :func:`vivjax.io.files.claim_output` (not an input: the config, the
+records, the table files it names; locked while the command runs). Every
 problem is printed to stderr as one line ``vivjax: ...``, all of them at once, and nothing
 is computed when there is one. Global JAX settings are left alone: the caller turns
 float64 on first.
@@ -16,6 +18,7 @@ Imports the rest of :mod:`vivjax.calibration` (it is the last module of the pack
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from pathlib import Path
 
@@ -28,6 +31,7 @@ from vivjax.calibration.output import plot_fit, plots_folder, write_fit
 from vivjax.calibration.problem import build_problem
 from vivjax.calibration.synth import load_synth_config, synthesize_record
 from vivjax.interrupts import StopRequest
+from vivjax.io.files import OutputError, check_output, claim_output
 from vivjax.io.records import RecordError, write_record
 from vivjax.io.schema import ConfigError
 from vivjax.solvers.simulate import SimulationError
@@ -46,6 +50,37 @@ def _folder_problem(what: str, path: Path) -> list[str]:
     if not folder.is_dir():
         return [f"{what} {str(path)!r}: the folder {str(folder)!r} does not exist"]
     return []
+
+
+def _named_files(table, base_dir: Path) -> list[Path]:
+    """The files a hydrodynamics table names (table files, records), resolved against
+    ``base_dir``: every string value, at any depth, that is the path of an existing file."""
+    if isinstance(table, dict):
+        return [p for value in table.values() for p in _named_files(value, base_dir)]
+    if isinstance(table, list | tuple):
+        return [p for value in table for p in _named_files(value, base_dir)]
+    if isinstance(table, str | Path) and str(table):
+        path = Path(table).expanduser()
+        path = path if path.is_absolute() else Path(base_dir) / path
+        return [path] if path.is_file() else []
+    return []
+
+
+def _claim(output: Path, inputs: list, checkpoint: Path | None = None):
+    """(an ExitStack holding the output's claim, None), or (None, the OutputError)."""
+    stack = contextlib.ExitStack()
+    try:
+        stack.enter_context(claim_output(output, inputs))
+        if checkpoint is not None:
+            if checkpoint.resolve() == output.resolve():
+                raise OutputError(
+                    f"--checkpoint {str(checkpoint)!r}: is the output file (-o); give another name"
+                )
+            check_output(checkpoint, inputs, "--checkpoint")
+    except OutputError as err:
+        stack.close()
+        return None, err
+    return stack, None
 
 
 def calibrate_main(
@@ -86,6 +121,21 @@ def calibrate_main(
     if problems:
         _report(CalibrationConfigError(problems, str(config)))
         return 2
+    inputs = [config, *cfg.records, *_named_files(cfg.hydrodynamics, cfg.base_dir)]
+    claim, err = _claim(output, inputs, ckpt)
+    if err is not None:
+        _report(err)
+        return 2
+    with claim:
+        return _calibrate(
+            cfg, config, output, ckpt, checkpoint, resume, plots, iterations, covariance, progress
+        )
+
+
+def _calibrate(
+    cfg, config, output, ckpt, checkpoint, resume, plots, iterations, covariance, progress
+) -> int:
+    """The fit and its outputs, once the output is claimed."""
     try:
         problem = build_problem(cfg)
     except (ConfigError, RecordError) as err:
@@ -161,15 +211,20 @@ def synth_main(
     if problems:
         _report(CalibrationConfigError(problems, str(config)))
         return 2
-    try:
-        record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
-        write_record(output, record)
-    except (ConfigError, RecordError) as err:
+    claim, err = _claim(output, [config, *_named_files(synth.get("hydrodynamics"), base_dir)])
+    if err is not None:
         _report(err)
         return 2
-    except SimulationError as err:
-        _report(err)
-        return 1
+    with claim:
+        try:
+            record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
+            write_record(output, record)
+        except (ConfigError, RecordError) as err:
+            _report(err)
+            return 2
+        except SimulationError as err:
+            _report(err)
+            return 1
     what = f"dof {record.model.dof}" if record.kind == "rigid_cylinder" else record.kind
     print(f"wrote {output}: {len(record.runs)} runs, {what}")
     return 0

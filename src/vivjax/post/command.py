@@ -56,7 +56,7 @@ import jax
 import numpy as np
 
 from vivjax.errors import UserError
-from vivjax.io.files import OutputLock, atomic_write, check_output
+from vivjax.io.files import atomic_write, check_complete_result, claim_output
 from vivjax.io.schema import ConfigError
 from vivjax.post.fatigue_config import DEFAULT, FatigueConfig, load_fatigue_config
 
@@ -217,6 +217,20 @@ def _window_mask(t: np.ndarray, window, path: Path, warn) -> np.ndarray:
     return keep
 
 
+#: datasets of a dynamic result file that post-processing reads
+REQUIRED_DATASETS = (
+    "time",
+    "nodes/arc_length",
+    "nodes/position",
+    "segments/arc_length",
+    "segments/effective_tension",
+    "segments/wall_tension",
+    "joints/arc_length",
+    "joints/bending_moment",
+    "joints/curvature",
+)
+
+
 def _read_case(path: Path, probability: float, name: str, window) -> _Case:
     warnings: list[str] = []
     if not path.is_file():
@@ -229,6 +243,14 @@ def _read_case(path: Path, probability: float, name: str, window) -> _Case:
         if "time" not in f or "nodes/position" not in f:
             raise ConfigError(
                 f"{path}: not a dynamic result file of vivjax run (no /time or /nodes/position)"
+            )
+        check_complete_result(path, f.attrs)
+        missing = [name for name in REQUIRED_DATASETS if name not in f]
+        if missing:
+            raise ConfigError(
+                f"{path}: no dataset /{missing[0]}"
+                + (f" (nor {', '.join('/' + m for m in missing[1:])})" if missing[1:] else "")
+                + "; post-processing needs the outputs of vivjax run"
             )
         text = f.attrs.get("config", "")
         if not text:
@@ -784,8 +806,9 @@ def post_process(
     [(path, probability, name), ...], the probabilities adding up to 1 (one case: 1).
     ``fatigue_config``: a :class:`~vivjax.post.fatigue_config.FatigueConfig`, or None for
     stresses and envelopes only (16 points, no SCF, no corrosion allowance). ``output``
-    None: the first result's stem + ``.post.h5`` beside it; an output that is one of the
-    inputs is refused (:class:`vivjax.io.files.OutputError`). The window
+    None: the first result's stem + ``.post.h5`` beside it; it goes through
+    :func:`vivjax.io.files.claim_output` (an output that is one of the inputs is refused:
+    :class:`vivjax.io.files.OutputError`). The window
     is the config's, else the samples after the first 20 % of each run. Range graphs go
     to ``OUTPUT stem + _plots/`` when ``plots``.
 
@@ -795,12 +818,11 @@ def post_process(
     ``critical`` (arc_length m, theta rad, life years, dff, curve).
 
     **Raises:** :class:`~vivjax.io.schema.ConfigError` (a :class:`vivjax.errors.UserError`)
-    for missing or unreadable result files, a window without samples, load cases on
-    different meshes or probabilities that do not add up to 1.
+    for missing or unreadable result files or datasets, a window without samples, load
+    cases on different meshes or probabilities that do not add up to 1;
+    :class:`vivjax.io.files.IncompleteResultError` for the partial file of a run.
     """
     from vivjax._precision import require_x64
-    from vivjax.post import fatigue as fat
-    from vivjax.post.stresses import circumference_angles
 
     require_x64()
     items = [tuple(x) for x in result_paths_with_probabilities]
@@ -817,7 +839,15 @@ def post_process(
     inputs = [x[0] for x in items]
     if fatigue_config is not None and fatigue_config.source != "<fatigue config>":
         inputs.append(fatigue_config.source)
-    check_output(output, inputs)
+    with claim_output(output, inputs) as output:
+        return _post_process(items, fatigue_config, output, plots)
+
+
+def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
+    """:func:`post_process` once the output is claimed."""
+    from vivjax.post import fatigue as fat
+    from vivjax.post.stresses import circumference_angles
+
     window = fatigue_config.window if fatigue_config is not None else None
     cases = [
         _read_case(Path(x[0]), float(x[1]), x[2] if len(x) > 2 else Path(x[0]).name, window)
@@ -913,11 +943,10 @@ def post_process(
         content["fatigue"] = fat_content
         summary["critical"] = critical
 
-    with OutputLock(output):
-        _write_post(output, content)
-        if plots:
-            folder = output.with_name(output.stem + "_plots")
-            summary["plots"] = _plots(folder, content, _title(cases))
+    _write_post(output, content)
+    if plots:
+        folder = output.with_name(output.stem + "_plots")
+        summary["plots"] = _plots(folder, content, _title(cases))
     return summary
 
 

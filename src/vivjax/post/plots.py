@@ -11,16 +11,36 @@
   static shape.
 
 The title is the config's ``description`` (or the file name). ``vivjax plot`` is its
-command. Imports only h5py, numpy, matplotlib and :mod:`vivjax.io`.
+command: the result must be a complete HDF5 result of ``vivjax run`` (not the partial
+file of a run), the arc lengths within the riser (0 to its length), and the folder goes
+through :func:`vivjax.io.files.claim_output`. Imports only h5py, numpy, matplotlib and
+:mod:`vivjax.io`.
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from vivjax.io.files import check_complete_result, claim_output
+from vivjax.io.schema import ConfigError
+
+#: datasets of a dynamic result file that the figures read
+REQUIRED_DATASETS = (
+    "time",
+    "nodes/arc_length",
+    "nodes/position",
+    "segments/arc_length",
+    "segments/effective_tension",
+    "segments/max_tensile_stress",
+    "joints/arc_length",
+    "joints/bending_moment",
+    "reactions/top",
+)
 
 
 def _title(f, path: Path) -> str:
@@ -36,18 +56,50 @@ def _nearest(s: np.ndarray, at) -> list[int]:
     return sorted({int(np.argmin(np.abs(s - a))) for a in at})
 
 
+def _check_at(at, length: float) -> None:
+    """Refuse an arc length that is not finite or lies outside 0 .. ``length``."""
+    tol = 1e-9 * max(1.0, length)
+    for a in at:
+        if not (math.isfinite(a) and -tol <= a <= length + tol):
+            raise ConfigError(
+                f"--at {a:g}: outside the riser; give arc lengths from 0 to {length:g} m "
+                "(from the bottom end)"
+            )
+
+
+def default_folder(path) -> Path:
+    """``RESULT stem + _plots`` beside the result."""
+    path = Path(path)
+    return path.with_name(path.stem + "_plots")
+
+
 def plot_result(path, folder=None, at=None) -> list[Path]:
-    """Draw the figures of a dynamic result file into ``folder`` (default: the file's
-    stem + ``_plots`` beside it); ``at``: arc lengths [m] of the time series. Returns the
-    paths written."""
+    """Draw the figures of a dynamic result file into ``folder`` (default:
+    :func:`default_folder`); ``at``: arc lengths [m] of the time series, 0 to the riser's
+    length. Returns the paths written.
+
+    **Raises:** :class:`~vivjax.io.schema.ConfigError` for a file that is not an HDF5
+    result of ``vivjax run`` (naming the file, or its missing dataset) and for an arc
+    length outside the riser; :class:`vivjax.io.files.IncompleteResultError` for the
+    partial file of a run."""
     from matplotlib.figure import Figure
 
     path = Path(path)
-    folder = Path(folder) if folder is not None else path.with_name(path.stem + "_plots")
-    folder.mkdir(parents=True, exist_ok=True)
-    with h5py.File(path, "r") as f:
+    folder = Path(folder) if folder is not None else default_folder(path)
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise ConfigError(f"{path}: not an HDF5 result file ({err})") from None
+    with f:
         if "time" not in f:
-            raise ValueError(f"{path}: not a dynamic result file (no /time)")
+            raise ConfigError(f"{path}: not a dynamic result file of vivjax run (no /time)")
+        check_complete_result(path, f.attrs)
+        missing = [name for name in REQUIRED_DATASETS if name not in f]
+        if missing:
+            raise ConfigError(f"{path}: no dataset /{missing[0]}; cannot plot it")
+        length = float(f["nodes/arc_length"][-1])
+        if at:
+            _check_at(at, length)
         title = _title(f, path)
         t = f["time"][...]
         s_seg = f["segments/arc_length"][...]
@@ -59,8 +111,8 @@ def plot_result(path, folder=None, at=None) -> list[Path]:
         top = np.linalg.norm(f["reactions/top"][...], axis=-1)
         position = f["nodes/position"][...]
         static = f["static/nodes/position"][...] if "static/nodes/position" in f else None
-    length = float(s_node[-1])
     at = [0.05 * length, 0.5 * length, 0.95 * length] if not at else list(at)
+    folder.mkdir(parents=True, exist_ok=True)
     written = []
 
     fig = Figure(figsize=(8, 10))
@@ -110,15 +162,19 @@ def plot_result(path, folder=None, at=None) -> list[Path]:
 
 def plot_from_args(args) -> int:
     """``vivjax plot RESULT.h5 [-o FOLDER] [--at S ...]``."""
-    from vivjax.io.schema import ConfigError
+    from vivjax.errors import UserError
 
     path = Path(args.result)
     if not path.is_file():
         raise ConfigError(f"result file {str(path)!r} does not exist")
-    try:
-        written = plot_result(path, args.output, args.at)
-    except (KeyError, ValueError) as err:
-        raise ConfigError(f"{path}: cannot plot it ({err})") from None
+    folder = Path(args.output) if args.output else default_folder(path)
+    with claim_output(folder, [path], folder=True) as folder:
+        try:
+            written = plot_result(path, folder, args.at)
+        except UserError:
+            raise
+        except (KeyError, ValueError) as err:
+            raise ConfigError(f"{path}: cannot plot it ({err})") from None
     for p in written:
         print(f"figure written to {p}")
     return 0

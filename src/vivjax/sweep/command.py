@@ -11,8 +11,11 @@ The CLI wires it in as it does ``calibrate``::
 ``<config stem>.sweep.h5`` in the current folder), ``args.resume``, ``args.workers``,
 ``args.scheduler``, ``args.no_progress``, ``args.debug`` (and ``args.no_plots`` when
 present). It returns the exit status: 0 done, 1 a failed computation or file error,
-2 a config problem (one line each, nothing run), 130 stopped by SIGINT (the partial file
-kept; the message says how to resume). The caller turns float64 on first. After the sweep
+2 a config or option problem (one line each, nothing run), 130 stopped by SIGINT or
+SIGTERM (the partial file kept; the message says how to resume). ``--workers`` is at
+most the machine's CPU count; ``--scheduler`` is ``tcp://HOST:PORT`` or ``HOST:PORT``.
+The output goes through :func:`vivjax.io.files.claim_output` (not the sweep config, the
+base config or a table file it names). The caller turns float64 on first. After the sweep
 it writes the response curves into ``<output stem>_plots/``.
 
 May import :mod:`vivjax.errors`, :mod:`vivjax.io` and :mod:`vivjax.sweep`.
@@ -21,6 +24,8 @@ May import :mod:`vivjax.errors`, :mod:`vivjax.io` and :mod:`vivjax.sweep`.
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -67,6 +72,33 @@ def _err(line: str) -> None:
     print(f"vivjax: {line}", file=sys.stderr)
 
 
+#: a Dask scheduler address: tcp://HOST:PORT, tls://HOST:PORT or HOST:PORT
+_ADDRESS = re.compile(r"^(?:(?:tcp|tls)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})$")
+
+
+def option_problems(workers: int | None, scheduler: str | None) -> list[str]:
+    """The lines refusing ``--workers`` (1 to the CPU count) or ``--scheduler`` (an
+    address ``tcp://HOST:PORT`` or ``HOST:PORT``, port 1 to 65535)."""
+    problems = []
+    if workers is not None:
+        cores = os.cpu_count() or 1
+        if workers < 1:
+            problems.append(f"--workers = {workers}: must be at least 1")
+        elif workers > cores:
+            problems.append(
+                f"--workers = {workers}: more worker processes than the {cores} CPU cores of "
+                f"this machine; at most {cores}"
+            )
+    if scheduler is not None:
+        match = _ADDRESS.match(scheduler.strip())
+        if match is None or not 1 <= int(match.group(2)) <= 65535:
+            problems.append(
+                f"--scheduler = {scheduler!r}: not a scheduler address; expected "
+                "tcp://HOST:PORT or HOST:PORT (for example tcp://10.0.0.5:8786)"
+            )
+    return problems
+
+
 def sweep_from_args(args: argparse.Namespace) -> int:
     """Run ``vivjax sweep`` from parsed arguments (module docstring); the exit status."""
     from vivjax.sweep import distributed
@@ -76,20 +108,23 @@ def sweep_from_args(args: argparse.Namespace) -> int:
         if value is not None and not distributed.dask_available():
             print(distributed.DASK_MISSING.format(option=option), file=sys.stderr)
             return 2
-    if args.workers is not None and args.workers < 1:
-        _err(f"--workers = {args.workers}: must be at least 1")
+    problems = option_problems(args.workers, args.scheduler)
+    for line in problems:
+        _err(line)
+    if problems:
         return 2
     from vivjax.errors import RunError, UserError
+    from vivjax.io.build import input_files
     from vivjax.io.config import ConfigError
-    from vivjax.io.files import OutputLock, check_output
+    from vivjax.io.files import claim_output
     from vivjax.sweep.config import load_sweep
     from vivjax.sweep.run import SweepInterrupted, run_sweep
 
     output = Path(args.output) if args.output else default_output(args.config)
     try:
         sweep = load_sweep(args.config)
-        check_output(output, [args.config, sweep.base_file])
-        with OutputLock(output):
+        inputs = [args.config, sweep.base_file, *input_files(sweep.base)]
+        with claim_output(output, inputs) as output:
             outcome = run_sweep(
                 sweep,
                 output,
@@ -111,6 +146,14 @@ def sweep_from_args(args: argparse.Namespace) -> int:
         return 2
     except SweepInterrupted as err:
         _err(f"{err}; resume with: vivjax sweep {args.config} -o {output} --resume")
+        return 130
+    except KeyboardInterrupt:  # SIGINT or SIGTERM before the first chunk (vivjax.cli)
+        if debug:
+            raise
+        _err(
+            f"interrupted while preparing the sweep, before its first chunk; {output} was "
+            "not written (run the same command again)"
+        )
         return 130
     except (RunError, OSError) as err:
         if debug:

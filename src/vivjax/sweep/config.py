@@ -15,6 +15,11 @@ is allowed), values outside the key's bounds, and every case checked against the
 schema's cross-field rules, all before a model is built. A case is the base config's
 plain data with the case's values written in (:meth:`Sweep.case_raw`).
 
+Size limits: a sweep has at most :data:`MAX_CASES` cases (every case's model is built
+and checked before the first chunk runs), refused with the axes and the count; and
+:func:`check_chunk_memory` refuses a ``sweep.execution.chunk_cases`` whose chunk would not
+fit in the machine's memory (:func:`chunk_memory`), with the largest that does.
+
 Imports only :mod:`vivjax.io` (the config engine and the model config).
 """
 
@@ -23,6 +28,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -184,6 +190,17 @@ SWEEP_SCHEMA: dict = {
         },
     }
 }
+
+#: the most cases of one sweep: each case's model is built (and its config checked) before
+#: the first chunk runs, about 2 kB and 1 ms per case at 100 segments
+MAX_CASES = 100_000
+
+#: arrays of (cases, outputs, nodes, 3) float64 a chunk holds at once: the positions and
+#: velocities of the window's saved states and as many working arrays of the responses
+CHUNK_QUANTITIES = 4
+
+#: the fraction of the machine's memory a chunk may take
+CHUNK_MEMORY_FRACTION = 0.5
 
 _NUMBER_KINDS = ("float", "int", "coefficient", "number_or_str")
 _LIST_KINDS = ("vec3", "floats")
@@ -664,6 +681,8 @@ def parse_sweep(
             f"{max(0, window_outputs(window, interval)[1])} outputs at "
             f"simulation.output_interval = {interval:g} s; needs at least 4"
         )
+    if not problems and params:
+        problems += _case_count_problems(params, data["combine"])
     if problems:
         raise ConfigError(problems, source)
     keep = data["responses"]["keep"]
@@ -687,6 +706,64 @@ def parse_sweep(
     )
     _check_cases(sweep)
     return sweep
+
+
+def _case_count_problems(params, combine: str) -> list[str]:
+    """The line refusing more than :data:`MAX_CASES` cases, naming the axes (or none)."""
+    if combine == "zip":
+        count, axes = len(params[0]), f"zip of {len(params[0])} values each"
+    else:
+        count = math.prod(len(p) for p in params)
+        axes = " x ".join(f"{p.name} ({len(p)} values)" for p in params)
+    if count <= MAX_CASES:
+        return []
+    return [
+        f"sweep.parameters: {axes} gives {count} cases; at most {MAX_CASES} per sweep "
+        "(every case's model is built before the first chunk): use fewer values or split "
+        "the sweep into several files"
+    ]
+
+
+def chunk_memory(sweep: Sweep) -> int:
+    """Bytes a chunk holds at once, estimated as chunk_cases x outputs of the window x
+    nodes x 3 x 8 B x :data:`CHUNK_QUANTITIES`."""
+    nodes = int(sweep.base.data["riser"]["segments"]) + 1
+    outputs = sweep.window_outputs()[1]
+    return sweep.chunk_cases * outputs * nodes * 3 * 8 * CHUNK_QUANTITIES
+
+
+def machine_memory() -> int | None:
+    """The machine's physical memory in bytes (None where the system does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _gb(n: float) -> str:
+    return f"{n / 1e9:.3g} GB"
+
+
+def check_chunk_memory(sweep: Sweep, memory: int | None = None) -> None:
+    """Refuse a chunk (:func:`chunk_memory`) larger than :data:`CHUNK_MEMORY_FRACTION` of
+    ``memory`` (default: :func:`machine_memory`), naming ``sweep.execution.chunk_cases``,
+    its value and the largest that fits. **Raises:** :class:`ConfigError`."""
+    memory = machine_memory() if memory is None else memory
+    if not memory:
+        return
+    need, limit = chunk_memory(sweep), CHUNK_MEMORY_FRACTION * memory
+    if need <= limit:
+        return
+    per_case = need / sweep.chunk_cases
+    nodes = int(sweep.base.data["riser"]["segments"]) + 1
+    outputs = sweep.window_outputs()[1]
+    raise ConfigError(
+        f"sweep.execution.chunk_cases = {sweep.chunk_cases}: a chunk needs about "
+        f"{_gb(need)} ({sweep.chunk_cases} cases x {outputs} outputs x {nodes} nodes x 3 x "
+        f"8 B x {CHUNK_QUANTITIES}); at most {max(1, int(limit // per_case))} on this "
+        f"machine ({CHUNK_MEMORY_FRACTION:g} of its {_gb(memory)} of memory)",
+        sweep.source,
+    )
 
 
 def _check_cases(sweep: Sweep, shown: int = 3) -> None:

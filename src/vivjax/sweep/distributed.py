@@ -12,6 +12,13 @@ again on another (the scheduler's ``allowed-failures``). Results come back with
 ``as_completed``, in the order the chunks finish. Workers on other machines need vivjax
 installed and the table files the model config names at the same paths.
 
+Stopping: the local workers are started with SIGINT ignored, so a Ctrl-C at the terminal
+(sent to the whole process group) reaches only this process, which stops after the chunk
+in progress (:class:`vivjax.interrupts.StopRequest`) instead of the workers dying in the
+middle of their tasks and being restarted. The client and the cluster are closed with a
+timeout of :data:`CLOSE_TIMEOUT` seconds, the logs of Dask's shutdown (cancelled tasks,
+closed connections) silenced.
+
 Dask is the optional extra ``vivjax[distributed]``. This module imports neither Dask nor
 JAX at import time; it may import :mod:`vivjax.io` and :mod:`vivjax.sweep`.
 """
@@ -22,10 +29,18 @@ import contextlib
 import importlib.util
 import logging
 import os
+import signal
+import threading
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 
 DASK_MISSING = 'vivjax: {option} needs Dask: pip install "vivjax[distributed]"'
+
+#: seconds the client and the local cluster get to close
+CLOSE_TIMEOUT = 5.0
+
+#: loggers of Dask's shutdown, silenced while it closes
+_SHUTDOWN_LOGGERS = ("distributed", "tornado", "asyncio")
 
 
 def dask_available() -> bool:
@@ -64,6 +79,40 @@ def chunk_task(payload: dict, index: int, plan: dict) -> dict:
 
 
 @contextlib.contextmanager
+def _quiet_shutdown():
+    """Dask's shutdown loggers at CRITICAL for the life of the block."""
+    loggers = [logging.getLogger(name) for name in _SHUTDOWN_LOGGERS]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def _close(thing) -> None:
+    """Close a client or a cluster within :data:`CLOSE_TIMEOUT`, quietly; a close that
+    fails or times out is left to the process's exit."""
+    with _quiet_shutdown(), contextlib.suppress(Exception):
+        thing.close(timeout=CLOSE_TIMEOUT)
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored while worker processes start (they inherit it); main thread only."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None):
     """A ``Client`` of a new LocalCluster of ``workers`` processes, or of ``scheduler``."""
     from dask.distributed import Client, LocalCluster
@@ -73,20 +122,24 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         try:
             yield client
         finally:
-            client.close()
+            _close(client)
         return
-    cluster = LocalCluster(
-        n_workers=int(workers),
-        processes=True,
-        threads_per_worker=1,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    with _sigint_ignored():
+        cluster = LocalCluster(
+            n_workers=int(workers),
+            processes=True,
+            threads_per_worker=1,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
     try:
-        with Client(cluster) as client:
+        client = Client(cluster)
+        try:
             yield client
+        finally:
+            _close(client)
     finally:
-        cluster.close()
+        _close(cluster)
 
 
 def chunk_results(
@@ -110,4 +163,5 @@ def chunk_results(
     finally:
         pending = [f for _, f in futures.values() if not f.done()]
         if pending:
-            client.cancel(pending)
+            with _quiet_shutdown(), contextlib.suppress(Exception):
+                client.cancel(pending)

@@ -61,7 +61,7 @@ from vivjax.solvers.simulate import (
 )
 from vivjax.solvers.statics import StaticsError, solve_statics
 from vivjax.solvers.verlet import stable_time_step
-from vivjax.sweep.config import Sweep, apply_values
+from vivjax.sweep.config import Sweep, apply_values, check_chunk_memory
 from vivjax.sweep.responses import case_responses
 
 
@@ -442,12 +442,14 @@ def run_sweep(
     from it, or SIGINT, stops the sweep after that write. ``modes``: store the base case's
     first cross-flow natural frequency (needed for reduced-velocity plots).
 
-    **Raises:** :class:`ConfigError` (cases that do not batch), ``ResumeError``,
+    **Raises:** :class:`ConfigError` (cases that do not batch, a chunk too large for the
+    machine's memory: :func:`~vivjax.sweep.config.check_chunk_memory`), ``ResumeError``,
     :class:`SweepInterrupted`.
     """
     from vivjax.sweep.output import SweepWriter
 
     require_x64()
+    check_chunk_memory(sweep)
     start = time.perf_counter()
     plan, built = make_plan(sweep)
     output = Path(output)
