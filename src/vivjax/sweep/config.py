@@ -191,9 +191,10 @@ SWEEP_SCHEMA: dict = {
     }
 }
 
-#: the most cases of one sweep: each case's model is built (and its config checked) before
-#: the first chunk runs, about 2 kB and 1 ms per case at 100 segments
-MAX_CASES = 100_000
+#: the most cases of one sweep: each case's config and model are built and kept before the
+#: first chunk runs (measured at 100 segments: about 70 kB and 0.1 s per case on a loaded
+#: 2-core machine, so 20 000 cases take 1.4 GB and half an hour before the first chunk)
+MAX_CASES = 20_000
 
 #: arrays of (cases, outputs, nodes, 3) float64 a chunk holds at once: the positions and
 #: velocities of the window's saved states and as many working arrays of the responses
