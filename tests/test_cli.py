@@ -221,10 +221,11 @@ def test_resume_refuses_what_it_cannot_continue(tmp_path, capsys):
     out = tmp_path / "r.h5"
     assert main(["run", str(cfg), "-o", str(out), "--resume", "--no-progress"]) == 2
     assert "nothing to resume" in capsys.readouterr().err
-    partial = tmp_path / "r.h5.partial"
-    partial.write_bytes(b"not hdf5")
+    partial = tmp_path / "r.h5.partial.d"
+    partial.mkdir()
+    (partial / "run.json").write_bytes(b"not json")
     assert main(["run", str(cfg), "-o", str(out), "--resume", "--no-progress"]) == 2
-    assert "is damaged" in capsys.readouterr().err
+    assert "run.json is damaged" in capsys.readouterr().err
 
 
 def _table_config(tmp_path, cd):
@@ -233,7 +234,7 @@ def _table_config(tmp_path, cd):
     return beam(tmp_path, extra + "\n[hydrodynamics]\ndrag_normal = 'cd.csv'\n", current=0.5)
 
 
-def test_resume_refuses_changed_inputs_and_torn_checkpoints(tmp_path, capsys):
+def test_resume_refuses_changed_inputs(tmp_path, capsys):
     from vivjax import pipeline
     from vivjax.io.config import load_config
 
@@ -244,16 +245,6 @@ def test_resume_refuses_changed_inputs_and_torn_checkpoints(tmp_path, capsys):
     _table_config(tmp_path, 2.5)
     assert main(["run", str(cfg), "-o", str(out), "--resume", "--no-progress"]) == 2
     assert "cd.csv has changed since the run started" in capsys.readouterr().err
-    _table_config(tmp_path, 1.0)
-    partial = tmp_path / "t.h5.partial"
-    with h5py.File(partial, "r+") as f:
-        f["checkpoint/velocity"][0, 0] += 1.0
-    assert main(["run", str(cfg), "-o", str(out), "--resume", "--no-progress"]) == 2
-    assert "the checkpoint is torn" in capsys.readouterr().err
-    with h5py.File(partial, "r+") as f:
-        del f["checkpoint"]
-    assert main(["run", str(cfg), "-o", str(out), "--resume", "--no-progress"]) == 2
-    assert "no checkpoint" in capsys.readouterr().err
 
 
 def _until_progress(p, lines=1):
@@ -299,8 +290,8 @@ force = [0.0, 20.0, 5.0]
     _, err = p.communicate(timeout=300)
     if how == "SIGINT":
         assert p.returncode == 130 and "--resume" in err and "Traceback" not in err
-    partial = tmp_path / "cut.h5.partial"
-    assert partial.is_file() and not cut.exists()
+    partial = tmp_path / "cut.h5.partial.d"
+    assert partial.is_dir() and not cut.exists()
     rc, out, err = vivjax("run", cfg, "-o", cut, "--resume")
     assert rc == 0, err
     with h5py.File(tmp_path / "whole.h5") as a, h5py.File(cut) as b:
@@ -367,6 +358,7 @@ def test_a_disk_too_small_fails_at_the_start_in_one_line(tmp_path):
     assert "Traceback" not in p.stderr and "simulate:" not in p.stderr
     assert lines[-1].startswith("vivjax: cannot write") and "disk may be full" in lines[-1]
     assert not cut.exists() and not (tmp_path / "cut.h5.partial").exists()
+    assert not (tmp_path / "cut.h5.partial.d").exists()
 
 
 FULL_DISK = SHORT.replace("duration = 0.4", "duration = 1.2")

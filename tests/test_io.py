@@ -137,9 +137,12 @@ force = [0.0, 20.0, 5.0]
         pipeline.run_dynamics(config, cut, progress=False, stop=stop_after_two)
     assert not cut.exists() and cut.with_name("cut.h5.partial").exists()
     with h5py.File(cut.with_name("cut.h5.partial")) as f:
-        # the whole run's space is reserved; the attribute counts the outputs written
-        assert f["time"].shape == (10,) and f.attrs["outputs"] == 6
-        np.testing.assert_allclose(f["time"][:6], [0.1 * k for k in range(1, 7)], rtol=1e-12)
+        assert f["time"].shape == (10,)  # the whole run's space is reserved
+    # one file per completed chunk of 3 outputs
+    chunks = sorted(cut.with_name("cut.h5.partial.d").glob("chunk_*.npz"))
+    assert [np.load(p)["time"].size for p in chunks] == [3, 3]
+    times = np.concatenate([np.load(p)["time"] for p in chunks])
+    np.testing.assert_allclose(times, [0.1 * k for k in range(1, 7)], rtol=1e-12)
     pipeline.run_dynamics(config, cut, progress=False, resume=True)
     with h5py.File(whole) as a, h5py.File(cut) as b:
         for key in LAYOUT:

@@ -113,8 +113,10 @@ def run_from_args(args) -> int:
                 )
             raise err
         except KeyboardInterrupt:
-            partial = out_path.with_name(out_path.name + ".partial")
-            if partial.is_file():
+            from vivjax.io.results_file import partial_folder
+
+            partial = partial_folder(out_path)
+            if partial.is_dir():
                 print(
                     f"vivjax: interrupted; the partial result is {partial}; continue with: "
                     f"{resume_hint}",

@@ -111,11 +111,12 @@ def run_dynamics(
 ):
     """Statics, then the time integration streamed to ``path``; returns (statics, summary).
 
-    With ``resume=True`` an interrupted run continues from the checkpoint in
-    ``path.partial`` (checked before the statics): the chunks after it are those of an
-    uninterrupted run, so the file ends up the same. ``on_statics(outcome)`` is called when
-    the statics are done. ``stop()`` is asked after each chunk is written; when it returns
-    True the run ends with :class:`RunInterrupted`, leaving a resumable partial file. A
+    With ``resume=True`` an interrupted (or killed) run continues after the last verified
+    chunk in ``path.partial.d`` (checked before the statics): the chunks after it are
+    those of an uninterrupted run, so the file ends up the same. ``on_statics(outcome)``
+    is called when the statics are done. ``stop()`` is asked after each chunk is written;
+    when it returns True the run ends with :class:`RunInterrupted`, leaving a resumable
+    partial folder. A
     time integration that fails keeps the outputs written so far under ``path``, marked
     ``incomplete``, and raises :class:`vivjax.solvers.simulate.SimulationError`.
     """
@@ -162,7 +163,7 @@ def run_dynamics(
             attrs={"solver_steps": count["steps"]},
         )
         if stop is not None and stop() and writer.outputs < n_total:
-            raise RunInterrupted(float(times[-1]), writer.tmp)
+            raise RunInterrupted(float(times[-1]), writer.partial)
 
     if done < n_total:
         try:

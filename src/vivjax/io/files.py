@@ -114,3 +114,110 @@ def file_digests(paths: Iterable[str | os.PathLike]) -> dict[str, str]:
                 h.update(block)
         out[str(p)] = h.hexdigest()
     return out
+
+
+def fsync_path(path: str | os.PathLike) -> None:
+    """Flush a file's or a folder's data and metadata to the disk (``fsync``)."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def durable_write(
+    path: str | os.PathLike, write: Callable[[Path], None], fault: str | None = None
+) -> None:
+    """:func:`atomic_write` with the temporary file flushed to the disk before the rename
+    and the folder after it, so the new file survives a power cut as well as a killed
+    process: under ``path`` there is the old file or the whole new one, never a part.
+    ``fault`` names the :func:`fault_point` between the write and the rename."""
+
+    def synced(tmp: Path) -> None:
+        write(tmp)
+        fsync_path(tmp)
+        if fault is not None:
+            fault_point(fault)
+
+    atomic_write(path, synced)
+    with contextlib.suppress(OSError):  # a folder that cannot be opened (Windows)
+        fsync_path(Path(path).parent)
+
+
+def array_digest(arrays) -> str:
+    """SHA-256 (hex) of named arrays: each name, dtype, shape and bytes, in name order."""
+    import numpy as np
+
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def save_arrays(path: str | os.PathLike, arrays, fault: str | None = None) -> None:
+    """Write named arrays to an ``.npz`` file with their :func:`array_digest` (entry
+    ``sha256``), through :func:`durable_write`."""
+    import numpy as np
+
+    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    digest = np.asarray(array_digest(arrays))
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:
+            np.savez(f, sha256=digest, **arrays)
+
+    durable_write(path, write, fault)
+
+
+def load_arrays(path: str | os.PathLike) -> dict | None:
+    """The arrays of a :func:`save_arrays` file, or None when it is missing, does not
+    read, or its digest does not match (a torn or damaged file)."""
+    import zipfile
+
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+        return None
+    digest = arrays.pop("sha256", None)
+    if digest is None or str(digest) != array_digest(arrays):
+        return None
+    return arrays
+
+
+def remove_tree(path: str | os.PathLike) -> None:
+    """Remove a file or a folder with everything in it; nothing when it is not there."""
+    import shutil
+
+    path = Path(path)
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+
+
+#: Environment variable of :func:`fault_point`.
+FAULT_POINT_VARIABLE = "VIVJAX_FAULT_POINT"
+_fault_counts: dict[str, int] = {}
+
+
+def fault_point(name: str) -> None:
+    """A test hook at a named point of a write: with ``VIVJAX_FAULT_POINT=NAME`` (or
+    ``NAME:N``) the process kills itself with SIGKILL the first (N-th) time it gets here,
+    as a crash or ``kill -9`` would. Unset, it does nothing."""
+    spec = os.environ.get(FAULT_POINT_VARIABLE)
+    if not spec:
+        return
+    want, _, count = spec.partition(":")
+    if want != name:
+        return
+    _fault_counts[name] = _fault_counts.get(name, 0) + 1
+    if _fault_counts[name] == int(count or 1):
+        import signal
+
+        os.kill(os.getpid(), signal.SIGKILL)

@@ -9,8 +9,10 @@ xarray opens each group with the h5netcdf engine with named dimensions.
 
 Files are written to ``NAME.partial`` next to the target and renamed into place when
 complete (``os.replace`` is atomic on POSIX), so an interrupted run never leaves a
-truncated file under the final name. A dynamic run appends its chunks to resizable
-datasets as it goes.
+truncated file under the final name. A dynamic run keeps its completed chunks in the
+folder ``NAME.partial.d`` as it goes, one checksummed file each, and writes the HDF5 file
+from them at the end (:class:`ResultWriter`): an HDF5 file open for writing is not safe
+against a killed process, a folder of whole files renamed into place is.
 """
 
 from __future__ import annotations
@@ -28,6 +30,14 @@ import numpy as np
 
 from vivjax import __version__
 from vivjax.errors import RunError, UserError
+from vivjax.io.files import (
+    durable_write,
+    fault_point,
+    fsync_path,
+    load_arrays,
+    remove_tree,
+    save_arrays,
+)
 
 QUANTITIES = {
     # name: (group, units, long_name, per)
@@ -219,16 +229,33 @@ def write_static_file(path, config_text, arc, static, modes=None):
 
 
 class ResumeError(UserError, RuntimeError):
-    """A partial result file cannot be resumed (missing, damaged, or from other inputs)."""
+    """A partial result cannot be resumed (missing, damaged, or from other inputs)."""
 
 
 class ResultWriteError(RunError, OSError):
-    """Writing a chunk to the partial file failed (a full disk, a file-size limit, an I/O
-    error); the partial file keeps its last complete checkpoint, so ``--resume`` continues
-    from there once the cause is removed."""
+    """Writing a chunk of the partial result failed (a full disk, a file-size limit, an I/O
+    error); the completed chunks are kept, so ``--resume`` continues from the last one once
+    the cause is removed."""
 
 
 _CHECKPOINT_FIELDS = (("position", "m"), ("velocity", "m/s"), ("lift", "1"))
+_HEADER, _STATIC = "run.json", "static.npz"
+_FORMAT = "vivjax-run-partial-1"
+
+
+def partial_folder(path) -> Path:
+    """``NAME.partial.d``: the completed chunks of a run writing ``NAME`` (see
+    :class:`ResultWriter`)."""
+    path = Path(path)
+    return path.with_name(path.name + ".partial.d")
+
+
+def _chunk_name(index: int) -> str:
+    return f"chunk_{index:06d}.npz"
+
+
+def _text_digest(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _checkpoint_digest(time: float, outputs: int, arrays) -> str:
@@ -238,12 +265,53 @@ def _checkpoint_digest(time: float, outputs: int, arrays) -> str:
     return h.hexdigest()
 
 
+def new_partial_folder(folder: Path, write) -> None:
+    """Create ``folder`` whole: ``write(tmp)`` fills ``folder.new``, which then replaces
+    ``folder`` (removed first), so a started partial folder always holds its header."""
+    tmp = folder.with_name(folder.name + ".new")
+    remove_tree(tmp)
+    tmp.mkdir(parents=True)
+    try:
+        write(tmp)
+        fsync_path(tmp)
+        remove_tree(folder)
+        os.replace(tmp, folder)
+        fsync_path(folder.parent)
+    except BaseException:
+        remove_tree(tmp)
+        raise
+
+
+def read_header(folder: Path, name: str, fmt: str) -> dict:
+    """The JSON header of a partial folder; :class:`ResumeError` when there is no folder
+    or the header does not read."""
+    if not folder.is_dir():
+        raise ResumeError(f"nothing to resume: {folder} does not exist")
+    try:
+        header = json.loads((folder / name).read_text())
+        if not isinstance(header, dict) or header.get("format") != fmt:
+            raise ValueError(f"not a {fmt} header")
+    except (OSError, ValueError) as err:
+        raise ResumeError(
+            f"{folder / name} is damaged ({err}); run again without --resume"
+        ) from None
+    return header
+
+
+def changed_input(stored: dict, inputs: dict | None) -> str | None:
+    """The first input file whose SHA-256 differs between ``stored`` and ``inputs``."""
+    inputs = inputs or {}
+    changed = sorted(k for k in set(stored) | set(inputs) if stored.get(k) != inputs.get(k))
+    return changed[0] if changed else None
+
+
 @contextlib.contextmanager
-def _write_errors(message, remove=None):
-    """Turn a failed HDF5 write into one :class:`ResultWriteError` of ``message(reason)``;
-    ``remove`` (a path) is deleted then. h5py reports a failed write as OSError or
-    RuntimeError, and again from the finalisers of the objects it leaves behind (through
-    sys.excepthook and sys.unraisablehook): those echoes are dropped."""
+def _write_errors(message, remove=()):
+    """Turn a failed write into one :class:`ResultWriteError` of ``message(reason)``;
+    the paths in ``remove`` (files or folders) are deleted then. h5py reports a failed
+    write as OSError or RuntimeError, and again from the finalisers of the objects it
+    leaves behind (through sys.excepthook and sys.unraisablehook): those echoes are
+    dropped."""
     hook, excepthook, echoes = sys.unraisablehook, sys.excepthook, []
     sys.unraisablehook = echoes.append
     sys.excepthook = lambda *exc: echoes.append(None)
@@ -251,8 +319,8 @@ def _write_errors(message, remove=None):
         yield
     except (OSError, RuntimeError) as err:
         del echoes[:]
-        if remove is not None:
-            Path(remove).unlink(missing_ok=True)
+        for path in remove:
+            remove_tree(path)
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise ResultWriteError(message(reason)) from err
     finally:
@@ -263,18 +331,33 @@ def _write_errors(message, remove=None):
 
 
 class ResultWriter:
-    """Streams a dynamic run to HDF5 chunk by chunk; :meth:`close` renames it into place.
+    """Streams a dynamic run chunk by chunk to a partial folder; :meth:`close` writes the
+    HDF5 file from it and renames that into place.
 
-    The file is ``NAME.partial`` until the run completes. It is opened for each chunk and
-    closed after it, so between chunks it is a complete HDF5 file. With each chunk the
-    last state is stored in ``/checkpoint`` (position, velocity and lift-model states,
-    the attributes ``time`` and ``outputs``, and a SHA-256 ``digest`` of them written last),
-    the restart point of :meth:`resume`. A new checkpoint is written whole to
-    ``/checkpoint_next`` and then renamed over the old one, so a write that fails part-way
-    (a full disk) leaves one of the two intact; a failed write raises
-    :class:`ResultWriteError`. The root attribute ``inputs`` holds the SHA-256 of
-    every file the config names. Use as a context manager; on an exception the partial
-    file is kept and the final name is not touched.
+    Nothing is written in place, so a process killed at any moment (``kill -9``, a crash,
+    a power cut) loses at most the chunk in progress. ``NAME.partial.d/`` holds
+
+    - ``run.json``: the SHA-256 of the config text and of every file it names
+      (``inputs``), the creation time and the number of outputs;
+    - ``static.npz``: the arc lengths and the static results;
+    - ``chunk_000000.npz``, ``chunk_000001.npz``, ...: one per completed chunk, its output
+      times and quantities and the state after its last output (position, velocity and
+      lift-model states, time, output count, solver steps: the restart point).
+
+    Every ``.npz`` carries the SHA-256 of its arrays, and every file is written under a
+    temporary name, flushed to the disk and renamed (:func:`vivjax.io.files.save_arrays`);
+    the folder is created whole (``NAME.partial.d.new`` renamed). :meth:`resume` checks
+    the header against the config and the input files, verifies every chunk and
+    continues after the last of the unbroken verified ones (a damaged chunk and those
+    after it are removed and run again). :meth:`close` writes ``NAME.partial`` (the
+    layout of :mod:`this module <vivjax.io.results_file>`, a ``/checkpoint`` group with
+    the last state) and renames it to ``NAME``, then removes the folder.
+
+    When it starts, the writer creates ``NAME.partial`` with the space of every output
+    reserved (``total_outputs``), so a disk too small fails before any time integration;
+    it is written again at the end. A failed write raises :class:`ResultWriteError`.
+    Use as a context manager; on an exception the folder is kept and the final name is
+    not touched.
     """
 
     def __init__(
@@ -290,80 +373,87 @@ class ResultWriter:
     ):
         self.path = Path(path)
         self.tmp = _partial(self.path)
+        self.partial = partial_folder(self.path)
         self.outputs = 0
+        self.chunks = 0
+        self.incomplete = None
         if _resume:
             return
-        with (
-            _write_errors(
-                lambda reason: (
-                    f"cannot write {self.tmp} ({reason}); the disk may be full: "
-                    "free some space or write the output elsewhere"
-                ),
-                remove=self.tmp,
+        self.header = {
+            "format": _FORMAT,
+            "config_sha256": _text_digest(config_text),
+            "inputs": inputs or {},
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "total_outputs": total_outputs,
+        }
+        self.config_text, self.arc, self.static = config_text, arc, static
+
+        def started(tmp):
+            save_arrays(tmp / _STATIC, _static_arrays(arc, static))
+            durable_write(tmp / _HEADER, lambda p: p.write_text(json.dumps(self.header)))
+
+        with _write_errors(
+            lambda reason: (
+                f"cannot write {self.tmp} ({reason}); the disk may be full: "
+                "free some space or write the output elsewhere"
             ),
-            h5py.File(self.tmp, "w") as f,
+            remove=(self.tmp, self.partial),
         ):
-            _root_attrs(f, config_text)
-            f.attrs["inputs"] = json.dumps(inputs or {}, sort_keys=True)
-            scales = _write_axes(f, arc)
-            if static is not None:
-                write_static_group(f, static, arc)
-            if total_outputs is not None and static is not None:
-                # the whole run's space, reserved now: a disk too small fails here, and
-                # later writes never grow the file
-                _time_scale(f, np.zeros(total_outputs), reserve=True)
-                for key in QUANTITIES:
-                    _create(f, key, static[key], scales, total=total_outputs)
-            f.attrs["outputs"] = 0
+            # the whole result's space, reserved now: a disk too small fails here
+            with h5py.File(self.tmp, "w") as f:
+                self._layout(f)
+            new_partial_folder(self.partial, started)
 
     @classmethod
     def resume(cls, path, config_text, inputs=None):
-        """Reopen ``path``'s partial file; returns (writer, checkpoint dict or None).
+        """Reopen ``path``'s partial folder; returns (writer, checkpoint dict or None).
 
-        **Raises:** :class:`ResumeError` when there is no partial file, it does not open,
-        it was written from another config or from input files that have changed since,
-        or its checkpoint is missing or torn.
+        **Raises:** :class:`ResumeError` when there is no partial folder, its header or
+        static results do not read, or it was written from another config or from input
+        files that have changed since.
         """
-        tmp = _partial(Path(path))
-        if not tmp.is_file():
-            raise ResumeError(f"nothing to resume: {tmp} does not exist")
-        try:
-            f = h5py.File(tmp, "r+")
-        except OSError as err:
-            raise ResumeError(f"{tmp} is damaged ({err}); run again without --resume") from None
-        with f:
-            if f.attrs.get("config") != config_text:
-                raise ResumeError(f"{tmp} was written from a different config; not resuming")
-            stored = json.loads(f.attrs.get("inputs", "{}"))
-            changed = sorted(
-                k for k in set(stored) | set(inputs or {}) if stored.get(k) != (inputs or {}).get(k)
+        folder = partial_folder(path)
+        header = read_header(folder, _HEADER, _FORMAT)
+        if header.get("config_sha256") != _text_digest(config_text):
+            raise ResumeError(f"{folder} was written from a different config; not resuming")
+        changed = changed_input(header.get("inputs", {}), inputs)
+        if changed is not None:
+            raise ResumeError(
+                f"{folder}: the input file {changed} has changed since the run started; "
+                "not resuming"
             )
-            if changed:
-                raise ResumeError(
-                    f"{tmp}: the input file {changed[0]} has changed since the "
-                    "run started; not resuming"
-                )
-            w = cls(path, config_text, None, _resume=True)
-            written = int(f.attrs.get("outputs", f["time"].shape[0] if "time" in f else 0))
-            if written == 0:
-                return w, None
-            slots = [name for name in ("checkpoint_next", "checkpoint") if name in f]
-            if not slots:
-                raise ResumeError(
-                    f"{tmp} has outputs but no checkpoint; run again without --resume"
-                )
-            problems = []
-            for name in slots:  # the newer slot first; the first valid one is the restart
-                ck, problem = _read_checkpoint(f[name], written)
-                if ck is not None:
-                    break
-                problems.append(problem)
-            else:
-                raise ResumeError(f"{tmp}: {problems[-1]}; run again without --resume")
-            # outputs written after the checkpoint (an interruption between the two) are
-            # written again from it
-            w.outputs = ck["outputs"]
+        static = load_arrays(folder / _STATIC)
+        if static is None:
+            raise ResumeError(
+                f"{folder / _STATIC} is damaged (its checksum does not match); "
+                "run again without --resume"
+            )
+        w = cls(path, config_text, None, _resume=True)
+        w.header, w.config_text = header, config_text
+        w.arc, w.static = _split_static(static)
+        ck = w._verify_chunks()
         return w, ck
+
+    def _verify_chunks(self):
+        """Keep the unbroken run of verified chunks from the first, up to the last that
+        holds a state; remove the rest (a damaged chunk, those after it, temporary files).
+        Returns the checkpoint of the last chunk kept (None: start from the statics)."""
+        verified, kept, ck, end = [], 0, None, 0
+        while True:
+            arrays = load_arrays(self.partial / _chunk_name(len(verified)))
+            if arrays is None or int(arrays["first"]) != end:
+                break
+            verified.append(_chunk_name(len(verified)))
+            end = _end_of(arrays)
+            if "state_position" in arrays:
+                kept, ck = len(verified), _checkpoint_of(arrays)
+        keep = set(verified[:kept]) | {_HEADER, _STATIC}
+        for p in self.partial.iterdir():
+            if p.name not in keep:
+                remove_tree(p)
+        self.chunks = kept
+        self.outputs = 0 if ck is None else ck["outputs"]
+        return ck
 
     def append(self, time, quantities, state=None, attrs=None):
         """Append one chunk of outputs and, with ``state`` = (position, velocity, lift) of
@@ -372,67 +462,89 @@ class ResultWriter:
         time = np.asarray(time, dtype=np.float64)
         with _write_errors(
             lambda reason: (
-                f"writing {self.tmp} failed at t = {float(time[-1]):g} s "
-                f"({reason}); the disk may be full. The partial file keeps its last "
-                "checkpoint: free some space and run the same command with --resume"
+                f"writing {self.partial / _chunk_name(self.chunks)} failed at t = "
+                f"{float(time[-1]):g} s ({reason}); the disk may be full. The completed "
+                f"chunks are kept in {self.partial}: free some space and run the same "
+                "command with --resume"
             )
         ):
             self._append(time, quantities, state, attrs)
 
     def _append(self, time, quantities, state, attrs):
-        with h5py.File(self.tmp, "r+") as f:
-            n0, n = self.outputs, time.shape[0]
-            if "time" not in f:
-                _time_scale(f, time)
-                scales = {k: f[k]["arc_length"] for k in ("nodes", "segments", "joints")}
-                for key in QUANTITIES:
-                    _create(f, key, quantities[key], scales, time)
-            else:
-                _time_scale(f, time, n0)
-                for group in {q[0] for q in QUANTITIES.values()}:
-                    _time_scale(f[group], time, n0)
-                for key in QUANTITIES:
-                    ds = f[QUANTITIES[key][0]][_name(key)]
-                    if ds.shape[0] < n0 + n:
-                        ds.resize((n0 + n,) + ds.shape[1:])
-                    ds[n0 : n0 + n] = np.asarray(quantities[key], dtype=np.float64)
-            self.outputs = n0 + n
-            f.attrs["outputs"] = self.outputs
-            if state is not None:
-                self._checkpoint(f, float(time[-1]), state, attrs or {})
-
-    def _checkpoint(self, f, time, state, attrs):
-        if "checkpoint_next" in f:  # left by a write that failed part-way
-            del f["checkpoint_next"]
-        g = f.create_group("checkpoint_next")
-        arrays = [np.asarray(a, dtype=np.float64) for a in state]
-        for (name, units), data in zip(_CHECKPOINT_FIELDS, arrays, strict=True):
-            g.create_dataset(name, data=data).attrs.update(
-                units=units, long_name=f"{name} of the last saved state (restart point)"
-            )
-        g.attrs["time"] = time
-        g.attrs["outputs"] = self.outputs
-        g.attrs.update(attrs)
-        g.attrs["digest"] = _checkpoint_digest(time, self.outputs, arrays)
-        f.flush()
-        if "checkpoint" in f:
-            del f["checkpoint"]
-        f.move("checkpoint_next", "checkpoint")
+        arrays = {"first": np.int64(self.outputs), "time": time}
+        for key in QUANTITIES:
+            arrays[f"q_{key}"] = np.asarray(quantities[key], dtype=np.float64)
+        if state is not None:
+            for (name, _), a in zip(_CHECKPOINT_FIELDS, state, strict=True):
+                arrays[f"state_{name}"] = np.asarray(a, dtype=np.float64)
+            arrays["state_time"] = np.float64(time[-1])
+            arrays["state_attrs"] = np.asarray(json.dumps(attrs or {}, sort_keys=True))
+        save_arrays(self.partial / _chunk_name(self.chunks), arrays, fault="run.chunk")
+        fault_point("run.chunk.renamed")
+        self.chunks += 1
+        self.outputs += time.shape[0]
 
     def mark_incomplete(self, reason: str) -> None:
         """Keep the outputs so far under the final name, marked ``incomplete``."""
-        with h5py.File(self.tmp, "r+") as f:
-            f.attrs["incomplete"] = reason
+        self.incomplete = reason
         self.close()
 
     def close(self):
-        """Rename the partial file into place, its time series cut to the outputs written."""
-        with h5py.File(self.tmp, "r+") as f:
-            if "time" in f and f["time"].shape[0] > self.outputs:
-                _truncate(f, self.outputs)
-            if "outputs" in f.attrs:
-                del f.attrs["outputs"]
-        os.replace(self.tmp, self.path)
+        """Write the result file from the partial folder, rename it into place and remove
+        the folder."""
+        with _write_errors(
+            lambda reason: (
+                f"cannot write {self.tmp} ({reason}); the disk may be full. The completed "
+                f"chunks are kept in {self.partial}: free some space and run the same "
+                "command with --resume"
+            ),
+            remove=(self.tmp,),
+        ):
+            with h5py.File(self.tmp, "w") as f:
+                self._assemble(f)
+            fsync_path(self.tmp)
+            os.replace(self.tmp, self.path)
+        fault_point("run.replaced")
+        remove_tree(self.partial)
+
+    def _layout(self, f):
+        """Root attributes, axes, statics and (with ``total_outputs``) the time series'
+        space."""
+        _root_attrs(f, self.config_text)
+        f.attrs["created"] = self.header["created"]
+        f.attrs["inputs"] = json.dumps(self.header["inputs"], sort_keys=True)
+        scales = _write_axes(f, self.arc)
+        total = self.header["total_outputs"]
+        if self.static is not None:
+            write_static_group(f, self.static, self.arc)
+            if total is not None:
+                _time_scale(f, np.zeros(total), reserve=True)
+                for key in QUANTITIES:
+                    _create(f, key, self.static[key], scales, total=total)
+        f.attrs["outputs"] = 0
+        return scales
+
+    def _assemble(self, f):
+        self._layout(f)
+        n0, last = 0, None
+        for k in range(self.chunks):
+            name = self.partial / _chunk_name(k)
+            arrays = load_arrays(name)
+            if arrays is None or int(arrays["first"]) != n0:
+                raise OSError(f"{name} is damaged")
+            _write_chunk(f, n0, arrays["time"], {k: arrays[f"q_{k}"] for k in QUANTITIES})
+            n0 += arrays["time"].shape[0]
+            if "state_position" in arrays:
+                last = arrays
+            if k == self.chunks // 2:
+                fault_point("run.assemble")
+        if last is not None:
+            _write_checkpoint(f, last, _end_of(last))
+        if "time" in f and f["time"].shape[0] > n0:
+            _truncate(f, n0)
+        del f.attrs["outputs"]
+        if self.incomplete is not None:
+            f.attrs["incomplete"] = self.incomplete
 
     def __enter__(self):
         return self
@@ -443,22 +555,64 @@ class ResultWriter:
         return False
 
 
-def _read_checkpoint(g, n_outputs: int):
-    """(checkpoint dict, None) from a checkpoint group, or (None, what is wrong with it)."""
-    try:
-        ck = {k: g[k][...] for k, _ in _CHECKPOINT_FIELDS}
-        ck["time"] = float(g.attrs["time"])
-        ck["outputs"] = int(g.attrs["outputs"])
-        ck["solver_steps"] = int(g.attrs.get("solver_steps", 0))
-        digest = g.attrs["digest"]
-    except (KeyError, OSError):
-        return None, "the checkpoint is incomplete"
-    expect = _checkpoint_digest(ck["time"], ck["outputs"], [ck[k] for k, _ in _CHECKPOINT_FIELDS])
-    if digest != expect:
-        return None, "the checkpoint is torn (its digest does not match)"
-    if n_outputs < ck["outputs"]:
-        return None, "the checkpoint is after the last output"
-    return ck, None
+def _static_arrays(arc, static) -> dict:
+    arrays = {f"arc_{k}": np.asarray(v) for k, v in arc.items()}
+    if static is not None:
+        arrays.update({f"static_{k}": np.asarray(static[k]) for k in QUANTITIES})
+    return arrays
+
+
+def _split_static(arrays):
+    arc = {k[4:]: v for k, v in arrays.items() if k.startswith("arc_")}
+    static = {k[7:]: v for k, v in arrays.items() if k.startswith("static_")}
+    return arc, (static or None)
+
+
+def _end_of(arrays) -> int:
+    return int(arrays["first"]) + arrays["time"].shape[0]
+
+
+def _checkpoint_of(arrays) -> dict:
+    ck = {name: arrays[f"state_{name}"] for name, _ in _CHECKPOINT_FIELDS}
+    ck["time"] = float(arrays["state_time"])
+    ck["outputs"] = _end_of(arrays)
+    ck["solver_steps"] = int(json.loads(str(arrays["state_attrs"])).get("solver_steps", 0))
+    return ck
+
+
+def _write_chunk(f, n0, time, quantities):
+    """Write one chunk's outputs from output ``n0`` on into the open result file."""
+    n = time.shape[0]
+    if "time" not in f:
+        _time_scale(f, time)
+        scales = {k: f[k]["arc_length"] for k in ("nodes", "segments", "joints")}
+        for key in QUANTITIES:
+            _create(f, key, quantities[key], scales, time)
+        return
+    _time_scale(f, time, n0)
+    for group in {q[0] for q in QUANTITIES.values()}:
+        _time_scale(f[group], time, n0)
+    for key in QUANTITIES:
+        ds = f[QUANTITIES[key][0]][_name(key)]
+        if ds.shape[0] < n0 + n:
+            ds.resize((n0 + n,) + ds.shape[1:])
+        ds[n0 : n0 + n] = np.asarray(quantities[key], dtype=np.float64)
+
+
+def _write_checkpoint(f, arrays, outputs: int):
+    """``/checkpoint``: the state after the last output (position, velocity, lift), its
+    time, output count, the chunk's attributes and a SHA-256 ``digest`` of them."""
+    g = f.create_group("checkpoint")
+    data = [arrays[f"state_{name}"] for name, _ in _CHECKPOINT_FIELDS]
+    for (name, units), a in zip(_CHECKPOINT_FIELDS, data, strict=True):
+        g.create_dataset(name, data=a).attrs.update(
+            units=units, long_name=f"{name} of the last saved state (restart point)"
+        )
+    time = float(arrays["state_time"])
+    g.attrs["time"] = time
+    g.attrs["outputs"] = outputs
+    g.attrs.update(json.loads(str(arrays["state_attrs"])))
+    g.attrs["digest"] = _checkpoint_digest(time, outputs, data)
 
 
 def _truncate(f, n):
