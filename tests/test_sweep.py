@@ -274,8 +274,7 @@ def test_interrupted_sweep_resumes_to_the_same_file(main, tmp_path, capsys):
     with pytest.raises(SweepInterrupted) as info:
         run_sweep(sweep, path, progress=False, modes=False, on_chunk=stop)
     assert info.value.done == 1 and info.value.partial.exists() and not path.exists()
-    with h5py.File(info.value.partial, "r") as f:
-        assert f["chunk_done"][...].tolist() == [1, 0]
+    assert sorted(p.name for p in info.value.partial.glob("chunk_*.npz")) == ["chunk_000000.npz"]
     changed = parse_sweep(sweep.text + "\n# edited\n", "toml", sweep.folder, sweep.source)
     with pytest.raises(ResumeError, match="different sweep or base config"):
         run_sweep(changed, path, resume=True, progress=False, modes=False)

@@ -116,9 +116,8 @@ def run_dynamics(
     those of an uninterrupted run, so the file ends up the same. ``on_statics(outcome)``
     is called when the statics are done. ``stop()`` is asked after each chunk is written;
     when it returns True the run ends with :class:`RunInterrupted`, leaving a resumable
-    partial folder. A
-    time integration that fails keeps the outputs written so far under ``path``, marked
-    ``incomplete``, and raises :class:`vivjax.solvers.simulate.SimulationError`.
+    partial folder. A time integration that fails keeps the outputs written so far under
+    ``path``, marked ``incomplete``, and raises :class:`vivjax.solvers.simulate.SimulationError`.
     """
     path = Path(path)
     inputs = file_digests(input_files(config))

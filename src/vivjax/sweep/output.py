@@ -21,9 +21,16 @@ dimensions):
 - Root attributes: ``vivjax_version``, ``created``, ``sweep_config`` and ``base_config``
   (the texts), ``base_config_format``, ``combine``, ``window`` (s), ``solver``.
 
-The file is written as ``NAME.partial`` and renamed into place when every chunk is in.
-Each chunk is written case by case, then its ``chunk_done`` entry, then flushed, so
-:meth:`SweepWriter.resume` redoes at most the chunk that was being written.
+While the sweep runs, its completed chunks are kept in the folder ``NAME.partial.d``:
+``sweep.json`` (the SHA-256 of the sweep and base config texts and of every file the base
+config names, the creation time), ``setup.npz`` (the base case's arc lengths and natural
+frequency) and one ``chunk_000000.npz`` ... per completed chunk (its cases' responses and
+``ok``), each ``.npz`` with the SHA-256 of its arrays, written under a temporary name,
+flushed to the disk and renamed. A killed sweep loses at most the chunks in progress:
+:meth:`SweepWriter.resume` refuses a folder from other config texts or changed input
+files, verifies every chunk and runs again those that are missing or damaged. When every
+chunk is in, the HDF5 file is written as ``NAME.partial`` from the folder, renamed into
+place, and the folder removed.
 
 May import :mod:`vivjax.io`.
 """
@@ -31,6 +38,8 @@ May import :mod:`vivjax.io`.
 from __future__ import annotations
 
 import datetime
+import hashlib
+import json
 import os
 from pathlib import Path
 
@@ -38,7 +47,23 @@ import h5py
 import numpy as np
 
 from vivjax import __version__
-from vivjax.io.results_file import ResumeError
+from vivjax.io.build import input_files
+from vivjax.io.files import (
+    durable_write,
+    fault_point,
+    file_digests,
+    fsync_path,
+    load_arrays,
+    remove_tree,
+    save_arrays,
+)
+from vivjax.io.results_file import (
+    ResumeError,
+    changed_input,
+    new_partial_folder,
+    partial_folder,
+    read_header,
+)
 from vivjax.sweep.config import RESPONSES, TIME_SERIES, Sweep
 
 DIM_DOCS = {
@@ -53,6 +78,22 @@ def _partial(path: Path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+_HEADER, _SETUP, _FORMAT = "sweep.json", "setup.npz", "vivjax-sweep-partial-1"
+
+
+def _chunk_name(index: int) -> str:
+    return f"chunk_{index:06d}.npz"
+
+
+def _sha(text: str) -> str:
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def sweep_inputs(sweep: Sweep) -> dict[str, str]:
+    """SHA-256 of every file the base config names (tables, records, motions)."""
+    return file_digests(input_files(sweep.base))
+
+
 def _scale(f, name, data, units, long_name):
     ds = f.create_dataset(name, data=data)
     ds.attrs.update(units=units, long_name=long_name)
@@ -65,7 +106,8 @@ def _base_format(sweep: Sweep) -> str:
 
 
 class SweepWriter:
-    """Creates (or reopens) ``NAME.partial`` and writes chunks into it."""
+    """Keeps a sweep's completed chunks in ``NAME.partial.d`` and writes ``NAME`` from
+    them when all are in (module docstring)."""
 
     def __init__(
         self,
@@ -79,14 +121,123 @@ class SweepWriter:
     ):
         self.path = Path(path)
         self.tmp = _partial(self.path)
-        self.sweep = sweep
+        self.partial = partial_folder(self.path)
+        self.sweep, self.plan = sweep, plan
+        self.failed: dict[int, list[int]] = {}  # chunk written: its failed cases
         if _reopen:
-            self.f = h5py.File(self.tmp, "r+")
             return
-        self.f = f = h5py.File(self.tmp, "w")
+        self.header = {
+            "format": _FORMAT,
+            "sweep_sha256": _sha(sweep.text),
+            "base_sha256": _sha(sweep.base_text),
+            "inputs": sweep_inputs(sweep),
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        }
+        self.geometry, self.f_n = dict(geometry), float(natural_frequency)
+        setup = {f"arc_{k}": np.asarray(v, dtype=np.float64) for k, v in self.geometry.items()}
+        setup["natural_frequency_cf"] = np.float64(self.f_n)
+
+        def started(tmp):
+            save_arrays(tmp / _SETUP, setup)
+            durable_write(tmp / _HEADER, lambda p: p.write_text(json.dumps(self.header)))
+
+        new_partial_folder(self.partial, started)
+
+    @classmethod
+    def resume(cls, path, sweep: Sweep, plan) -> SweepWriter:
+        """Reopen ``path``'s partial folder: refuses one written from other config texts
+        or input files that have changed since; keeps the chunks that verify.
+
+        **Raises:** :class:`ResumeError`, naming the file.
+        """
+        folder = partial_folder(Path(path))
+        header = read_header(folder, _HEADER, _FORMAT)
+        if header.get("sweep_sha256") != _sha(sweep.text) or header.get("base_sha256") != _sha(
+            sweep.base_text
+        ):
+            raise ResumeError(
+                f"{folder} was written from a different sweep or base config; not "
+                "resuming (run without --resume to start again)"
+            )
+        changed = changed_input(header.get("inputs", {}), sweep_inputs(sweep))
+        if changed is not None:
+            raise ResumeError(
+                f"{folder}: the input file {changed} has changed since the sweep started; "
+                "not resuming (run without --resume to start again)"
+            )
+        setup = load_arrays(folder / _SETUP)
+        if setup is None:
+            raise ResumeError(
+                f"{folder / _SETUP} is damaged (its checksum does not match); "
+                "run again without --resume"
+            )
+        w = cls(path, sweep, plan, {}, float("nan"), _reopen=True)
+        w.header = header
+        w.geometry = {d: setup[f"arc_{d}"] for d in DIM_DOCS if f"arc_{d}" in setup}
+        w.f_n = float(setup["natural_frequency_cf"])
+        keep = {_HEADER, _SETUP}
+        for index in range(sweep.n_chunks):
+            result = w._chunk(index)
+            if result is not None:
+                keep.add(_chunk_name(index))
+                w.failed[index] = _failed(result)
+        for p in folder.iterdir():  # damaged chunks, temporary files: run again
+            if p.name not in keep:
+                remove_tree(p)
+        return w
+
+    def _chunk(self, index: int) -> dict | None:
+        """Chunk ``index``'s stored result, or None when missing or damaged."""
+        result = load_arrays(self.partial / _chunk_name(index))
+        if result is None or result.get("cases") is None:
+            return None
+        if result["cases"].tolist() != list(self.sweep.chunk(index)):
+            return None
+        return result
+
+    def done_chunks(self) -> set[int]:
+        return set(self.failed)
+
+    def write_chunk(self, index: int, result: dict) -> None:
+        """Store a chunk's responses (leading axis: its cases) and ``ok`` as one file."""
+        save_arrays(self.partial / _chunk_name(index), result, fault="sweep.chunk")
+        fault_point("sweep.chunk.renamed")
+        self.failed[index] = _failed(result)
+
+    def failed_cases(self) -> list[int]:
+        return sorted(c for cases in self.failed.values() for c in cases)
+
+    def natural_frequency(self) -> float:
+        return self.f_n
+
+    def abandon(self) -> None:
+        """Stop, keeping the partial folder for ``--resume``."""
+
+    def close(self) -> None:
+        """Write the HDF5 file from the partial folder, rename it into place and remove
+        the folder."""
+        with h5py.File(self.tmp, "w") as f:
+            self._layout(f)
+            for index in range(self.sweep.n_chunks):
+                result = self._chunk(index)
+                if result is None:
+                    raise OSError(
+                        f"{self.partial / _chunk_name(index)} is missing or damaged; run "
+                        "the same command with --resume to run it again"
+                    )
+                self._write(f, index, result)
+                if index == self.sweep.n_chunks // 2:
+                    fault_point("sweep.assemble")
+        fsync_path(self.tmp)
+        os.replace(self.tmp, self.path)
+        fault_point("sweep.replaced")
+        remove_tree(self.partial)
+
+    def _layout(self, f) -> None:
+        sweep, plan, geometry = self.sweep, self.plan, self.geometry
         f.attrs.update(
             vivjax_version=__version__,
-            created=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            created=self.header["created"],
             sweep_config=sweep.text,
             base_config=sweep.base_text,
             base_config_format=_base_format(sweep),
@@ -144,13 +295,12 @@ class SweepWriter:
         done = f.create_dataset("chunk_done", data=np.zeros(sweep.n_chunks, dtype=np.int8))
         done.attrs.update(units="1", long_name="1 when the chunk's results are written")
         done.dims[0].attach_scale(chunk)
-        fn = f.create_dataset("natural_frequency_cf", data=float(natural_frequency))
+        fn = f.create_dataset("natural_frequency_cf", data=self.f_n)
         fn.attrs.update(
             units="Hz",
             long_name="lowest mostly cross-flow natural frequency of "
             "the base case (added mass included)",
         )
-        f.flush()
 
     @staticmethod
     def _case_axes(f, sweep: Sweep):
@@ -181,30 +331,9 @@ class SweepWriter:
         if coords:
             ds.attrs["coordinates"] = " ".join(coords)
 
-    @classmethod
-    def resume(cls, path, sweep: Sweep) -> SweepWriter:
-        """Reopen ``path``'s partial file; refuses one written from other config texts."""
-        tmp = _partial(Path(path))
-        if not tmp.is_file():
-            raise ResumeError(f"nothing to resume: {tmp} does not exist")
-        with h5py.File(tmp, "r") as f:
-            same = (
-                f.attrs.get("sweep_config") == sweep.text
-                and f.attrs.get("base_config") == sweep.base_text
-            )
-        if not same:
-            raise ResumeError(
-                f"{tmp} was written from a different sweep or base config; not "
-                "resuming (run without --resume to start again)"
-            )
-        return cls(path, sweep, None, {}, float("nan"), _reopen=True)
-
-    def done_chunks(self) -> set[int]:
-        return set(np.flatnonzero(self.f["chunk_done"][...] == 1).tolist())
-
-    def write_chunk(self, index: int, result: dict) -> None:
-        """Write a chunk's responses (leading axis: its cases), then mark it done."""
-        f, shape = self.f, self.sweep.shape
+    def _write(self, f, index: int, result: dict) -> None:
+        """Write a chunk's responses into the open file, then mark it done."""
+        shape = self.sweep.shape
         for j, c in enumerate(result["cases"].tolist()):
             where = np.unravel_index(c, shape)
             for name, value in result.items():
@@ -213,23 +342,10 @@ class SweepWriter:
                 f[name][where] = value[j]
             f["case_ok"][where] = 1 if result["ok"][j] else 0
         f["chunk_done"][index] = 1
-        f.flush()
 
-    def failed_cases(self) -> list[int]:
-        return np.flatnonzero(self.f["case_ok"][...].reshape(-1) == 0).tolist()
 
-    def natural_frequency(self) -> float:
-        return float(self.f["natural_frequency_cf"][()])
-
-    def abandon(self) -> None:
-        """Close, keeping the partial file for ``--resume``."""
-        if self.f.id.valid:
-            self.f.close()
-
-    def close(self) -> None:
-        """Close and rename into place."""
-        self.f.close()
-        os.replace(self.tmp, self.path)
+def _failed(result: dict) -> list[int]:
+    return [int(c) for c, ok in zip(result["cases"], result["ok"], strict=True) if not ok]
 
 
 def _long_name(p) -> str:

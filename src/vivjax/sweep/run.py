@@ -398,7 +398,7 @@ def cross_flow_frequency(sweep: Sweep, count: int = 12) -> float:
 
 
 class SweepInterrupted(RuntimeError):
-    """A sweep stopped (SIGINT) after writing the chunks done so far to the partial file."""
+    """A sweep stopped (SIGINT) after writing the chunks done so far to the partial folder."""
 
     def __init__(self, partial: Path, done: int, total: int):
         self.partial, self.done, self.total = Path(partial), done, total
@@ -432,12 +432,14 @@ def run_sweep(
     on_chunk: Callable[[int, dict], None] | None = None,
     modes: bool = True,
 ) -> SweepOutcome:
-    """Run ``sweep`` into ``output`` (written as ``output.partial``, renamed when complete).
+    """Run ``sweep`` into ``output`` (its chunks kept in ``output.partial.d`` as they
+    complete, the file written from them and renamed into place at the end).
 
     Chunks run in this process, or on Dask with ``workers`` (a LocalCluster of that many
     processes), ``scheduler`` (an existing cluster's address) or ``client``; ``task`` is the
     function a Dask task runs (default :func:`vivjax.sweep.distributed.chunk_task`).
-    ``resume`` continues from ``output.partial``, skipping the chunks it holds.
+    ``resume`` continues from ``output.partial.d``, skipping the chunks it holds (those
+    that verify).
     ``on_chunk(index, result)`` runs after each chunk is written; a ``KeyboardInterrupt``
     from it, or SIGINT, stops the sweep after that write. ``modes``: store the base case's
     first cross-flow natural frequency (needed for reduced-velocity plots).
@@ -452,7 +454,7 @@ def run_sweep(
     plan, built = make_plan(sweep)
     output = Path(output)
     if resume:
-        writer = SweepWriter.resume(output, sweep)
+        writer = SweepWriter.resume(output, sweep, plan)
     else:
         f_n = cross_flow_frequency(sweep) if modes else float("nan")
         writer = SweepWriter(output, sweep, plan, base_geometry(sweep), f_n)
@@ -477,7 +479,7 @@ def run_sweep(
         bar.close()
         done = len(writer.done_chunks())
         writer.abandon()
-        raise SweepInterrupted(writer.tmp, done, sweep.n_chunks) from None
+        raise SweepInterrupted(writer.partial, done, sweep.n_chunks) from None
     except BaseException:
         bar.close()
         writer.abandon()
