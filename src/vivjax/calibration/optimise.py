@@ -8,19 +8,19 @@ the solver, ``diffrax.ForwardMode``: one tangent per parameter), then the damped
 Gauss-Newton step ``(J^T J + lambda D) d = -J^T r`` of a trust region. The loss is a sum of
 squares, so for a few parameters and many residuals Levenberg-Marquardt needs a few
 iterations where Adam needs tens (docs/benchmarks.md). A checkpoint is written every few
-iterations: a resumed fit repeats the uninterrupted one exactly (same compiled step, same
-state). A loss that is not finite
-stops the fit with a message naming each run whose solve ran out of its step budget (and
-the config key that raises it) or failed otherwise.
+iterations, whole and renamed, with its SHA-256: a resumed fit repeats the uninterrupted
+one exactly (same compiled step, same state). A loss that is not finite stops the fit with
+a message naming each run whose solve ran out of its step budget (and the config key that
+raises it) or failed otherwise.
 
-Imports :mod:`vivjax.calibration.problem` and :mod:`vivjax.calibration.config`.
+Imports :mod:`vivjax.calibration.problem`, :mod:`vivjax.calibration.config` and
+:mod:`vivjax.io.files`.
 """
 
 from __future__ import annotations
 
 import math
 import os
-import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +42,7 @@ from vivjax.calibration.problem import (
     total_loss,
     with_adjoint,
 )
+from vivjax.io.files import array_digest, durable_write
 from vivjax.progress import progress_bar
 
 __all__ = [
@@ -99,42 +100,98 @@ def make_optimizer(config: CalibrationConfig):
     return optax.lbfgs(memory_size=config.memory_size)
 
 
+def _checkpoint_arrays(fingerprint: str, theta, leaves, history, iteration: int) -> dict:
+    arrays = {
+        "fingerprint": np.asarray(fingerprint),
+        "iteration": np.asarray(iteration, dtype=np.int64),
+        "theta": np.asarray(theta),
+        "loss_history": np.asarray(history, dtype=np.float64),
+    }
+    arrays.update({f"leaf_{i:04d}": np.asarray(leaf) for i, leaf in enumerate(leaves)})
+    return arrays
+
+
 def save_checkpoint(path: Path, fingerprint: str, theta, opt_state, history, iteration: int):
-    """Write ``theta``, the optimiser state and the loss history to ``path`` atomically."""
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    with h5py.File(tmp, "w") as f:
-        f.attrs["fingerprint"] = fingerprint
-        f.attrs["iteration"] = iteration
-        f["theta"] = np.asarray(theta)
-        f["loss_history"] = np.asarray(history)
-        g = f.create_group("optimizer_state")
-        for i, leaf in enumerate(jax.tree.leaves(opt_state)):
-            g[f"leaf_{i:04d}"] = np.asarray(leaf)
-    os.replace(tmp, path)
+    """Write ``theta``, the optimiser state and the loss history to ``path``: whole, under
+    a temporary name flushed to the disk and renamed (:func:`~vivjax.io.files.durable_write`),
+    with the SHA-256 of its contents (attribute ``digest``), so a killed fit leaves the
+    previous checkpoint or this one and a damaged file is recognised."""
+    arrays = _checkpoint_arrays(
+        fingerprint, theta, jax.tree.leaves(opt_state), history, int(iteration)
+    )
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as f:
+            f.attrs["fingerprint"] = fingerprint
+            f.attrs["iteration"] = iteration
+            f["theta"] = arrays["theta"]
+            f["loss_history"] = arrays["loss_history"]
+            g = f.create_group("optimizer_state")
+            for name, a in arrays.items():
+                if name.startswith("leaf_"):
+                    g[name] = a
+            f.attrs["digest"] = array_digest(arrays)
+
+    durable_write(path, write, fault="calibrate.checkpoint")
+
+
+def _remove_stale_temporaries(path: Path) -> None:
+    """Remove the temporary files of checkpoint writes whose process has ended."""
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        pid = tmp.name[len(path.name) + 2 :].split(".")[0]
+        if not pid.isdigit():
+            continue
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
 
 
 def load_checkpoint(path: Path, fingerprint: str, opt_state_template):
     """``(theta, optimiser state, loss history, iteration)`` of a checkpoint of the same fit.
 
     **Raises:** :class:`~vivjax.calibration.config.CalibrationConfigError` when the
-    checkpoint belongs to another fit (its fingerprint differs).
+    checkpoint belongs to another fit (its fingerprint differs), or does not read or its
+    digest does not match (damaged).
     """
-    with h5py.File(path, "r") as f:
-        if f.attrs["fingerprint"] != fingerprint:
+    _remove_stale_temporaries(path)
+
+    def damaged(why):
+        return CalibrationConfigError(
+            f"{path}: the checkpoint is damaged ({why}); delete it or run without --resume",
+            str(path),
+        )
+
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise damaged(str(err).splitlines()[0] if str(err) else "it does not open") from None
+    with f:
+        if f.attrs.get("fingerprint") != fingerprint:
             raise CalibrationConfigError(
                 f"{path}: checkpoint of a different fit (records, parameters, loss or "
                 "optimiser changed); delete it or run without resume",
                 str(path),
             )
-        theta = np.asarray(f["theta"])
-        history = list(np.asarray(f["loss_history"]))
-        g = f["optimizer_state"]
         leaves, treedef = jax.tree.flatten(opt_state_template)
-        new = [
-            jnp.asarray(g[f"leaf_{i:04d}"][()], dtype=jnp.asarray(leaf).dtype)
-            for i, leaf in enumerate(leaves)
-        ]
-        return theta, jax.tree.unflatten(treedef, new), history, int(f.attrs["iteration"])
+        try:
+            theta = np.asarray(f["theta"])
+            history = np.asarray(f["loss_history"])
+            g = f["optimizer_state"]
+            stored = [np.asarray(g[f"leaf_{i:04d}"][()]) for i in range(len(leaves))]
+            iteration = int(f.attrs["iteration"])
+            digest = f.attrs["digest"]
+        except (KeyError, OSError):
+            raise damaged("an entry is missing or does not read") from None
+    if digest != array_digest(_checkpoint_arrays(fingerprint, theta, stored, history, iteration)):
+        raise damaged("its checksum does not match")
+    new = [
+        jnp.asarray(a, dtype=jnp.asarray(leaf).dtype)
+        for a, leaf in zip(stored, leaves, strict=True)
+    ]
+    return theta, jax.tree.unflatten(treedef, new), list(history), iteration
 
 
 def _step_functions(problem: CalibrationProblem):
