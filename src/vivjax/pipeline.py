@@ -71,7 +71,7 @@ def statics_summary(out: StaticsOutcome) -> str:
         f"{np.linalg.norm(top):.6g}",
         f"bottom reaction [N]: ({bot[0]:.6g}, {bot[1]:.6g}, {bot[2]:.6g})",
         f"effective tension [N]: top segment {te[-1]:.6g}, min {te.min():.6g}, max {te.max():.6g}",
-        f"max bending moment {r['bending_moment'].max():.4g} N m, max tensile stress "
+        f"max bending moment {r['bending_moment'].max(initial=0.0):.4g} N m, max tensile stress "
         f"{r['max_tensile_stress'].max() / 1e6:.4g} MPa",
     ]
     return "\n".join(lines)

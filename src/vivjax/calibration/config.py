@@ -38,6 +38,8 @@ from vivjax.calibration.parameters import (
     ParameterSpec,
 )
 from vivjax.calibration.setups import CHANNELS, ORIENTATIONS
+from vivjax.io.build import unsupplied_axes
+from vivjax.io.config import MAX_SEGMENTS
 from vivjax.io.config import SCHEMA as MODEL_SCHEMA
 from vivjax.io.schema import REQUIRED, ConfigError, Key, parse_text, read_config_file, validate
 from vivjax.io.schema import positive as _pos
@@ -116,6 +118,7 @@ SCHEMA: dict = {
                 "",
                 "segments of the set-up (rigid cylinders: 1; flexible risers: default 12)",
                 minimum=1,
+                maximum=MAX_SEGMENTS,
             ),
             "motion": Key(
                 "str",
@@ -486,12 +489,24 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
                     f"calibration.parameters.{key}: is written to group {group!r} of the "
                     f"fitted-table file, as is calibration.parameters.{group}; fit one of them"
                 )
+        lift_key = "calibration.hydrodynamics.lift_model.model"
+        for spec in specs:
+            if spec.key in COEFFICIENT_KEYS:
+                axes = ("reynolds", *(a for a, _ in spec.axes))
+                if problem := unsupplied_axes(spec.key, axes, lift_name, lift_key):
+                    add(f"calibration.parameters.{spec.key}: {problem}")
         for key in COEFFICIENT_KEYS:
             if isinstance(hydro[key], str):
                 try:
-                    resolve_coefficient(hydro[key], key, base_dir)
+                    coef = resolve_coefficient(hydro[key], key, base_dir)
                 except ValueError as err:
                     add(f"calibration.{err}")
+                    continue
+                axes = getattr(coef, "axes", ())
+                if key not in sec["parameters"] and (
+                    problem := unsupplied_axes(key, axes, lift_name, lift_key)
+                ):
+                    add(f"calibration.hydrodynamics.{key} = {hydro[key]!r}: {problem}")
     data = sec["data"]
     if data is not _BROKEN and data["window"] is not None:
         w = data["window"]

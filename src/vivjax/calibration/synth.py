@@ -81,6 +81,7 @@ from vivjax.calibration.setups import (
     observe_flexible,
     rigid_cylinder_model,
 )
+from vivjax.io.config import MAX_SEGMENTS
 from vivjax.io.config import SCHEMA as MODEL_CONFIG_SCHEMA
 from vivjax.io.records import ModelInfo, Record, Run, write_record
 from vivjax.io.schema import ANY_TABLE, REQUIRED, ConfigError, Key, read_config_file, validate
@@ -186,7 +187,9 @@ TABLE_SCHEMA: dict = {
         "measured channels (default by kind and dof)",
         choices=(*CHANNELS, *FLEXIBLE_CHANNELS),
     ),
-    "segments": Key("int", 12, "", "flexible risers: segments of the model", minimum=2),
+    "segments": Key(
+        "int", 12, "", "flexible risers: segments of the model", minimum=2, maximum=MAX_SEGMENTS
+    ),
     "orientation": Key("str", "vertical", "", "flexible risers: orientation", choices=ORIENTATIONS),
     "rtol": _pos("relative tolerance of the step controller", "", 1.0e-9),
     "atol": _pos("absolute tolerance of the step controller", "", 1.0e-11),

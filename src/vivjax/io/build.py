@@ -345,29 +345,13 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
                 msg = f"hydrodynamics.{key} = {hyd_c[key]!r}: {msg}"
             raise ConfigError(msg) from None
 
-    simulated_axes = {"reynolds", "roughness", "turbulence_intensity", "inclination_deg"}
-    response_axes = {"amplitude_ratio", "frequency_ratio"}
     lift_name = hyd_c["lift_model"]["model"]
 
     def coefficient_checked(key):
         coef = coefficient(key)
-        extra = set(getattr(coef, "axes", ())) - simulated_axes
-        supplied = key in ("drag_normal", "added_mass_normal") and lift_name == "response"
-        if supplied:
-            extra = extra - response_axes
-        if extra:
-            hint = (
-                "; amplitude_ratio and frequency_ratio are supplied for drag_normal and "
-                "added_mass_normal by the lift model 'response' "
-                '(hydrodynamics.lift_model.model = "response")'
-                if extra & response_axes
-                else ""
-            )
-            raise ConfigError(
-                f"hydrodynamics.{key} = {hyd_c[key]!r}: the table has axes {sorted(extra)}, "
-                "which the simulator does not supply (allowed: reynolds, roughness, "
-                f"turbulence_intensity, inclination_deg){hint}"
-            )
+        problem = unsupplied_axes(key, getattr(coef, "axes", ()), lift_name)
+        if problem:
+            raise ConfigError(f"hydrodynamics.{key} = {hyd_c[key]!r}: {problem}")
         return coef
 
     aspect = hyd_c["aspect_ratio"]
@@ -422,6 +406,36 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         statics_load_steps=st["load_steps"],
     )
     return model, settings
+
+
+#: table axes the simulator supplies to every coefficient
+SIMULATED_AXES = ("reynolds", "roughness", "turbulence_intensity", "inclination_deg")
+#: table axes the ``response`` lift model supplies (A/D, f D / U), to these coefficients
+RESPONSE_AXES = ("amplitude_ratio", "frequency_ratio")
+RESPONSE_COEFFICIENTS = ("drag_normal", "added_mass_normal")
+
+
+def unsupplied_axes(key: str, axes, lift_model: str, lift_key: str = "") -> str | None:
+    """What is wrong with a ``key`` coefficient table of these ``axes`` under the lift model
+    named ``lift_model`` (None: every axis is supplied). ``lift_key`` is the dotted key of
+    the lift model named in the message."""
+    extra = set(axes) - set(SIMULATED_AXES)
+    if key in RESPONSE_COEFFICIENTS and lift_model == "response":
+        extra -= set(RESPONSE_AXES)
+    if not extra:
+        return None
+    hint = ""
+    if extra & set(RESPONSE_AXES):
+        where = lift_key or "hydrodynamics.lift_model.model"
+        hint = (
+            "; amplitude_ratio and frequency_ratio are supplied for drag_normal and "
+            f"added_mass_normal by the lift model 'response' ({where} = \"response\", it "
+            f"is {lift_model!r})"
+        )
+    return (
+        f"the table has axes {sorted(extra)}, which the simulator does not supply "
+        f"(allowed: {', '.join(SIMULATED_AXES)}){hint}"
+    )
 
 
 def input_files(config: Config) -> list[Path]:

@@ -36,6 +36,12 @@ __all__ = [
 #: reported (a pretensioned line is stretched less than this).
 STRETCH_WARNING_STRAIN = 1.0e-3
 
+#: the axial strain above which a riser shorter than the distance between its ends is
+#: refused: the section is linear elastic (constant EA), and at 1 % a steel pipe has long
+#: yielded (X65: 450 MPa / 207 GPa = 0.22 %) and a fibre rope is far from linear, so the
+#: model gives no result there.
+MAX_STRETCH_STRAIN = 1.0e-2
+
 #: the largest riser.segments accepted: beyond it the model outgrows memory and time.
 MAX_SEGMENTS = 20_000
 
@@ -331,6 +337,15 @@ def _cross_checks(cfg: dict, add) -> None:
             f"riser.top.position = {riser['top']['position']}: the same point as "
             "riser.bottom.position; the ends of a riser must be apart"
         )
+    strain = _chord_strain(riser)
+    if strain is not None and strain > MAX_STRETCH_STRAIN:
+        add(
+            f"riser.length = {riser['length']:g}: shorter than the distance between "
+            "riser.bottom.position and riser.top.position "
+            f"({riser['length'] * (1.0 + strain):g} m), an axial strain of at least "
+            f"{strain:.3g} ({100 * strain:.3g} %); allowed at most {MAX_STRETCH_STRAIN:g} "
+            f"({100 * MAX_STRETCH_STRAIN:g} %), the range of the linear-elastic section"
+        )
     n = riser["segments"]
     for group in ("point_loads", "supports"):
         for i, item in enumerate(riser[group]):
@@ -375,20 +390,28 @@ def _cross_checks(cfg: dict, add) -> None:
         )
 
 
+def _chord_strain(riser: dict) -> float | None:
+    """The least axial strain of a riser held at both ends, chord / length - 1 (None with a
+    free end)."""
+    ends = [riser[e] for e in ("bottom", "top")]
+    if any(e["condition"] == "free" for e in ends):
+        return None
+    chord = float(np.linalg.norm(np.subtract(ends[1]["position"], ends[0]["position"])))
+    return chord / riser["length"] - 1.0
+
+
 def config_warnings(cfg: dict) -> list[str]:
     """Valid but unusual settings a user should hear about, one line each."""
     riser = cfg["riser"]
     lines = []
-    ends = [riser[e] for e in ("bottom", "top")]
-    if all(e["condition"] != "free" for e in ends):
-        chord = float(np.linalg.norm(np.subtract(ends[1]["position"], ends[0]["position"])))
-        strain = chord / riser["length"] - 1.0
-        if strain > STRETCH_WARNING_STRAIN:
-            lines.append(
-                f"riser.length = {riser['length']:g} m is shorter than the distance between "
-                f"its ends ({chord:g} m): the riser is stretched to an axial strain of at "
-                f"least {strain:.3g}"
-            )
+    strain = _chord_strain(riser)
+    if strain is not None and strain > STRETCH_WARNING_STRAIN:
+        chord = riser["length"] * (1.0 + strain)
+        lines.append(
+            f"riser.length = {riser['length']:g} m is shorter than the distance between "
+            f"its ends ({chord:g} m): the riser is stretched to an axial strain of at "
+            f"least {strain:.3g}"
+        )
     return lines
 
 

@@ -35,6 +35,10 @@ REQUIRED = object()
 ANY_TABLE = object()
 MAX_CONFIG_BYTES = 4 * 1024 * 1024
 MAX_YAML_NODES = 100_000
+#: the largest value of an integer key that gives no ``maximum`` of its own (2^31 - 1): a
+#: count, a budget or a seed beyond it is a typo, and the code after the check need not
+#: guard against integers that overflow its arrays.
+MAX_INT = 2**31 - 1
 CONFIG_SUFFIXES = {".toml": "toml", ".yml": "yaml", ".yaml": "yaml"}
 
 
@@ -54,6 +58,9 @@ class Key:
     ``kind`` is one of float, int, bool, str, vec3, floats, strs, node, coefficient, path,
     number_or_str. ``minimum``/``maximum`` bound numbers (``exclusive_minimum`` makes the
     lower bound strict); ``choices`` lists the allowed strings.
+
+    Every number is finite (NaN and +-inf are refused for every numeric kind, list entries
+    included); an int key without a ``maximum`` is bounded by :data:`MAX_INT`.
     """
 
     kind: str
@@ -109,14 +116,22 @@ def _finite(x) -> bool:
         return False
 
 
+def _bound(x) -> str:
+    """A bound as a user reads it: whole numbers without exponent."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e16 else f"{x:g}"
+
+
 def _check_bounds(key: Key, value, name: str) -> str | None:
     if key.minimum is not None:
         if key.exclusive_minimum and value <= key.minimum:
-            return f"{name} = {show(value)}: must be > {key.minimum:g}"
+            return f"{name} = {show(value)}: must be > {_bound(key.minimum)}"
         if not key.exclusive_minimum and value < key.minimum:
-            return f"{name} = {show(value)}: must be >= {key.minimum:g}"
-    if key.maximum is not None and value > key.maximum:
-        return f"{name} = {show(value)}: must be <= {key.maximum:g}"
+            return f"{name} = {show(value)}: must be >= {_bound(key.minimum)}"
+    maximum = key.maximum
+    if maximum is None and key.kind == "int":
+        maximum = MAX_INT
+    if maximum is not None and value > maximum:
+        return f"{name} = {show(value)}: must be <= {_bound(maximum)}"
     return None
 
 

@@ -22,6 +22,7 @@ import numpy as np
 import scipy.linalg
 
 from vivjax._precision import require_x64
+from vivjax.errors import UserError
 from vivjax.model import check_switches
 from vivjax.physics.dynamics import apply_constraints, external_forces, node_forces
 from vivjax.solvers.statics import _free_index, _still_model
@@ -58,6 +59,11 @@ def solve_modes(model, r_static, count: int = 10) -> Modes:
     check_switches(model)
     model = _still_model(model)
     free = _free_index(model)
+    if len(free) == 0:
+        raise UserError(
+            f"riser.segments = {model.n_segments}: both ends are held and no node is free, "
+            "so the riser has no modes; use at least 2 segments or a free end"
+        )
     r = jnp.asarray(r_static)
     k, m = _stiffness_mass(model, r, jnp.asarray(free))
     k, m = np.asarray(k), np.asarray(m)

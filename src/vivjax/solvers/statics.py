@@ -369,6 +369,8 @@ def solve_statics(
     r_initial = np.asarray(r_initial, dtype=float)
     guess = catenary_guess(model, r_initial) if use_catenary_guess else r_initial
     r_fixed, _ = apply_constraints(model, 0.0, jnp.asarray(guess), jnp.zeros_like(guess))
+    if free.size == 0:  # every coordinate prescribed (one segment between held ends)
+        return StaticSolution(np.asarray(r_fixed), 0.0, 0, 0)
     tol = jnp.asarray(tolerance)
     max_iter = jnp.asarray(max_iterations)
     tried = []
