@@ -81,26 +81,55 @@ def node_index(spec, n_segments: int) -> int:
     return int(spec)
 
 
+#: the largest motion or lift-record table read (bytes)
+MAX_TABLE_BYTES = 64 * 1024 * 1024
+
+
 def _read_motion_table(
     path: Path, key: str, columns: tuple = ("x", "y", "z")
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A CSV table with header t,<columns>: t (rows,) and the columns (rows, columns)."""
+    """A CSV table with header t,<columns>: t (rows,) and the columns (rows, columns).
+
+    **Raises:** :class:`ConfigError`, one line naming ``key`` and the file: not found, not
+    UTF-8 text, another header, a row of another cell count or a cell that is no number
+    (with its line), fewer than 4 rows, non-finite values or t not strictly increasing.
+    """
+    name = f"{key} = {str(path)!r}"
     if not path.is_file():
-        raise ConfigError(f"{key} = {str(path)!r}: file not found")
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    header = [h.strip() for h in rows[0]] if rows else []
-    if header != ["t", *columns]:
-        expected = ",".join(("t", *columns))
-        raise ConfigError(f"{key} = {str(path)!r}: the header must be {expected}, got {header}")
+        raise ConfigError(f"{name}: file not found")
+    if path.stat().st_size > MAX_TABLE_BYTES:
+        raise ConfigError(f"{name}: larger than {MAX_TABLE_BYTES} bytes")
+    raw = path.read_bytes()
     try:
-        data = np.array([[float(x) for x in row] for row in rows[1:] if row], dtype=float)
-    except ValueError as e:
-        raise ConfigError(f"{key} = {str(path)!r}: {e}") from None
-    if data.shape[0] < 4 or np.any(np.diff(data[:, 0]) <= 0) or not np.all(np.isfinite(data)):
-        raise ConfigError(
-            f"{key} = {str(path)!r}: needs at least 4 rows, finite values and strictly increasing t"
-        )
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = None
+    if text is None or "\x00" in text:
+        raise ConfigError(f"{name}: not a CSV text file (UTF-8)")
+    expected = ",".join(("t", *columns))
+    rows = [(i + 1, row) for i, row in enumerate(csv.reader(text.splitlines())) if row]
+    header = [h.strip() for h in rows[0][1]] if rows else []
+    if header != ["t", *columns]:
+        raise ConfigError(f"{name}: the header must be {expected}, got {header}")
+    values = []
+    for line, row in rows[1:]:
+        if len(row) != len(header):
+            raise ConfigError(
+                f"{name}: line {line} has {len(row)} cells, the header {expected} has {len(header)}"
+            )
+        try:
+            values.append([float(x) for x in row])
+        except ValueError:
+            raise ConfigError(f"{name}: line {line}: {row!r} is not a row of numbers") from None
+    data = np.array(values, dtype=float).reshape(-1, len(header))
+    if data.shape[0] < 4:
+        raise ConfigError(f"{name}: {data.shape[0]} data rows after the header; needs at least 4")
+    if not np.all(np.isfinite(data)):
+        raise ConfigError(f"{name}: every value must be a finite number")
+    steps = np.flatnonzero(np.diff(data[:, 0]) <= 0)
+    if steps.size:
+        line = rows[1 + steps[0] + 1][0]
+        raise ConfigError(f"{name}: line {line}: t must be strictly increasing")
     return data[:, 0], data[:, 1:]
 
 

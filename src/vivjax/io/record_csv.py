@@ -61,6 +61,20 @@ def _toml_location(path: str) -> str:
     return table if len(parts) == 1 else f"{table} {'/'.join(parts[1:])}"
 
 
+def _line_ranges(lines: list[int]) -> str:
+    """Increasing line numbers as ranges, the first few written out: "lines 3-9, 12 (8
+    rows)"; one problem line however many rows share it."""
+    ranges: list[list[int]] = []
+    for line in lines:
+        if ranges and line == ranges[-1][1] + 1:
+            ranges[-1][1] = line
+        else:
+            ranges.append([line, line])
+    parts = [f"{a}" if a == b else f"{a}-{b}" for a, b in ranges[:_MAX_CELL_PROBLEMS]]
+    more = ", ..." if len(ranges) > _MAX_CELL_PROBLEMS else ""
+    return f"lines {', '.join(parts)}{more} ({len(lines)} rows)"
+
+
 def _read_run_csv(csv_path: Path, n_sensors: int | None):
     """Parse one run CSV: (datasets, problems, names of datasets already reported)."""
     problems: list[str] = []
@@ -174,9 +188,10 @@ def _read_run_csv(csv_path: Path, n_sensors: int | None):
             add(text, line=line, column=header[j])
         flagged.add(targets[j][0])
 
+    short_rows: dict[int, list[int]] = {}  # cell count: lines
     for r, (line, cells) in enumerate(rows):
         if len(cells) != ncol:
-            add(f"{len(cells)} cells, the header has {ncol} columns", line=line)
+            short_rows.setdefault(len(cells), []).append(line)
             keep[r] = False
             continue
         for j, cell in enumerate(cells):
@@ -194,6 +209,11 @@ def _read_run_csv(csv_path: Path, n_sensors: int | None):
             if not math.isfinite(x):
                 cell_problem(j, line, f"{text!r} is not a finite number")
             values[r, j] = x
+    for count, bad in short_rows.items():
+        where = f"line {bad[0]}" if len(bad) == 1 else _line_ranges(bad)
+        problems.append(f"{csv_path}: {where}: {count} cells, the header has {ncol} columns")
+    if not keep.any():  # every row refused above: nothing more to say about the columns
+        return {}, problems, {"*"}
     for j in np.flatnonzero(cell_problems > _MAX_CELL_PROBLEMS):
         add(f"{cell_problems[j] - _MAX_CELL_PROBLEMS} more bad cells not listed", column=header[j])
 
