@@ -337,13 +337,14 @@ def _cross_checks(cfg: dict, add) -> None:
             f"riser.top.position = {riser['top']['position']}: the same point as "
             "riser.bottom.position; the ends of a riser must be apart"
         )
-    strain = _chord_strain(riser)
+    below = [e for e in ("bottom", "top") if riser[e]["position"][2] < seabed - tol]
+    strain = None if below else _chord_strain(riser)  # an end refused above: one line
     if strain is not None and strain > MAX_STRETCH_STRAIN:
         add(
             f"riser.length = {riser['length']:g}: shorter than the distance between "
             "riser.bottom.position and riser.top.position "
             f"({riser['length'] * (1.0 + strain):g} m), an axial strain of at least "
-            f"{strain:.3g} ({100 * strain:.3g} %); allowed at most {MAX_STRETCH_STRAIN:g} "
+            f"{strain:.3g} ({_percent(strain)} %); allowed at most {MAX_STRETCH_STRAIN:g} "
             f"({100 * MAX_STRETCH_STRAIN:g} %), the range of the linear-elastic section"
         )
     n = riser["segments"]
@@ -388,6 +389,10 @@ def _cross_checks(cfg: dict, add) -> None:
             f"simulation.output_interval = {sim['output_interval']!r}: must not exceed "
             f"simulation.duration = {sim['duration']!r}"
         )
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.3g}" if x < 10 else f"{100 * x:.0f}"
 
 
 def _chord_strain(riser: dict) -> float | None:
