@@ -132,7 +132,7 @@ def test_every_numeric_key_refuses_nan_inf_huge_and_wrong_types(which, path, spe
     base = _minimal(schema)
     name = ".".join(map(str, path))
     huge = 10**12
-    bad = [float("nan"), float("inf"), float("-inf"), True, [1.0, "a"], {"a": 1}]
+    bad = [float("nan"), float("inf"), float("-inf"), 10**400, True, [1.0, "a"], {"a": 1}]
     if spec.kind not in ("coefficient", "number_or_str"):
         bad.append("abc")
     if spec.kind in ("vec3", "floats"):
@@ -142,7 +142,7 @@ def test_every_numeric_key_refuses_nan_inf_huge_and_wrong_types(which, path, spe
     if not _in_bounds(spec, -huge):
         bad.append(_entry(spec, -huge))
     for value in bad:
-        if spec.kind in ("vec3", "floats") and isinstance(value, float):
+        if spec.kind in ("vec3", "floats") and isinstance(value, float | int) and value is not True:
             value = _entry(spec, value)
         with pytest.raises(ConfigError) as info:
             validate(schema, _with(base, path, value))
@@ -169,6 +169,68 @@ def test_int_keys_refuse_integers_past_their_arrays():
     assert info.value.problems[0].startswith("n = 1000") and "must be <= 2147483647" in str(
         info.value
     )
+
+
+MODEL = """
+[riser]
+length = 100.0
+segments = 10
+outer_diameter = 0.3
+[riser.bottom]
+position = [0.0, 0.0, -99.0]
+[riser.top]
+position = [0.0, 0.0, 0.0]
+"""
+
+
+def _problems(parse, *args, **kwargs) -> list[str]:
+    with pytest.raises(ConfigError) as info:
+        parse(*args, **kwargs)
+    return info.value.problems
+
+
+def test_each_config_engine_refuses_huge_integers_and_non_finite_numbers(tmp_path):
+    """Through the parse function of each config (model, sweep, fatigue, calibration,
+    synth): the key named, one line."""
+    from vivjax.calibration.config import parse_calibration_config
+    from vivjax.calibration.synth import validate_synth_table
+    from vivjax.post.fatigue_config import parse_fatigue_config
+    from vivjax.sweep.config import parse_sweep
+
+    (line,) = _problems(parse_config, MODEL + "[simulation]\nmax_steps = 1000000000000\n")
+    assert line == "simulation.max_steps = 1000000000000: must be <= 2147483647"
+    (line,) = _problems(parse_config, MODEL + "[statics]\ntolerance = nan\n")
+    assert line == "statics.tolerance = nan: must be a finite number"
+    sweep = (
+        "[sweep]\nbase = 'model.toml'\n[[sweep.parameters]]\nkey = 'riser.length'\n"
+        "values = [100.0, 101.0]\n[sweep.execution]\nchunk_cases = 1000000000000\n"
+    )
+    (tmp_path / "model.toml").write_text(MODEL)
+    (line,) = _problems(parse_sweep, sweep, folder=tmp_path)
+    assert line == "sweep.execution.chunk_cases = 1000000000000: must be <= 2147483647"
+    (line,) = _problems(parse_sweep, sweep.replace("101.0", "inf").replace("1000000000000", "4"))
+    assert line.startswith("sweep.parameters.0.values = [100.0, inf]: every entry must be")
+    (line,) = _problems(parse_fatigue_config, "[fatigue]\ncurve = 'D'\nscf = -inf\n")
+    assert line == "fatigue.scf = -inf: must be a finite number"
+    cal = (
+        "[calibration]\nrecords = ['r.h5']\n[calibration.parameters.drag_normal]\n"
+        "initial = 1.0\n[calibration.optimizer]\niterations = 1000000000000\n"
+    )
+    problems = _problems(parse_calibration_config, cal, tmp_path)
+    assert "calibration.optimizer.iterations = 1000000000000: must be <= 2147483647" in problems
+    problems = _problems(
+        parse_calibration_config,
+        cal.replace("1000000000000", "3") + "[calibration.loss]\nchannels = []\n",
+        tmp_path,
+    )
+    assert any(p.startswith("calibration.loss.channels = []: name at least one") for p in problems)
+    synth = {
+        "segments": 10**12,
+        "model": {"diameter": 0.1, "length": 1.0, "mass": 1.0, "dof": "fixed"},
+        "runs": [{"name": "a", "tow_speed": 1.0}],
+    }
+    (line,) = _problems(validate_synth_table, synth)
+    assert line == "synth.segments = 1000000000000: must be <= 20000"
 
 
 # --- one end to end through the command line ---------------------------------------------

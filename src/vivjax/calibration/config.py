@@ -519,6 +519,11 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
     if loss is not _BROKEN:
         if not loss["terms"]:
             add(f"calibration.loss.terms = []: name at least one of {', '.join(ALL_TERMS)}")
+        if loss["channels"] == []:
+            add(
+                "calibration.loss.channels = []: name at least one channel (or leave channels "
+                "out for every measured one)"
+            )
         for term, weight in loss["weights"].items():
             if weight is not None and term not in loss["terms"]:
                 add(
