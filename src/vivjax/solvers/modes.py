@@ -30,6 +30,7 @@ import numpy as np
 import scipy.linalg
 
 from vivjax._precision import require_x64
+from vivjax.errors import UserError
 from vivjax.model import Model, check_switches
 from vivjax.physics.damping import damping_matrix, embed
 from vivjax.physics.dynamics import apply_constraints, external_forces, node_forces
@@ -108,6 +109,11 @@ def solve_modes(model, r_static, count: int = 10) -> Modes:
     sd = model.structural_damping
     model = _still_model(model)
     free = _free_index(model)
+    if len(free) == 0:
+        raise UserError(
+            f"riser.segments = {model.n_segments}: both ends are held and no node is free, "
+            "so the riser has no modes; use at least 2 segments or a free end"
+        )
     r = jnp.asarray(r_static)
     k, m = _stiffness_mass(model, r, jnp.asarray(free))
     c = _element_damping(model, r, jnp.asarray(free))
