@@ -25,7 +25,7 @@ ZETA = 0.02
 
 def string(extra: str = "", segments: int = 10) -> str:
     """A 13 m tensioned beam in air without gravity (T about 1000 N, EI 30 N m2, 2.5 kg/m,
-    EA 1e5 N: a low axial frequency keeps Rayleigh's beta K affordable for Verlet)."""
+    EA 2e5 N, stretched 0.5 %: a low axial frequency keeps Rayleigh's beta K affordable for Verlet)."""
     return (
         AIR.format(g=0.0)
         + f"""
@@ -34,13 +34,13 @@ length = 13.0
 segments = {segments}
 outer_diameter = 0.05
 mass_per_length = 2.5
-axial_stiffness = 1.0e5
+axial_stiffness = 2.0e5
 bending_stiffness = 30.0
 {extra}
 [riser.bottom]
 position = [0.0, 0.0, -10.0]
 [riser.top]
-position = [13.13, 0.0, -10.0]
+position = [13.065, 0.0, -10.0]
 """
     )
 
