@@ -122,13 +122,17 @@ def test_ends_at_one_point_and_a_stretched_riser(tmp_path, capsys):
     assert main(["check", str(cfg)]) == 2
     assert "the same point as riser.bottom.position" in capsys.readouterr().err
     length = float(text.split("length = ")[1].splitlines()[0])
-    cfg.write_text(
-        text.replace(
-            f"length = {text.split('length = ')[1].splitlines()[0]}", f"length = {0.9 * length}", 1
-        )
-    )
-    assert main(["check", str(cfg)]) == 0
-    assert "axial strain of at least 0.111" in capsys.readouterr().err
+
+    def stretched(factor):
+        old = f"length = {text.split('length = ')[1].splitlines()[0]}"
+        cfg.write_text(text.replace(old, f"length = {factor * length}", 1))
+        return main(["check", str(cfg)]), capsys.readouterr().err
+
+    # 0.5 % past the tension of the case (0.01 %): a warning; 11 %: refused, not a result
+    status, err = stretched(1.0 / 1.005)
+    assert status == 0 and "axial strain of at least 0.005" in err
+    status, err = stretched(0.9)
+    assert status == 2 and "axial strain of at least 0.111 (11.1 %); allowed at most 0.01" in err
 
 
 def test_files_that_are_not_configs(tmp_path, capsys):
