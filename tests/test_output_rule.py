@@ -322,13 +322,25 @@ def test_a_chunk_too_large_for_the_memory_is_refused_naming_the_key(tmp_path, ca
     assert not (tmp_path / "sweep.sweep.h5.partial").exists()
 
 
+def test_building_the_cases_of_a_sweep_reports_progress(tmp_path, capsys):
+    from vivjax.sweep.config import load_sweep
+    from vivjax.sweep.run import make_plan
+
+    sweep = load_sweep(write_sweep(tmp_path))
+    capsys.readouterr()
+    _, built = make_plan(sweep, progress=True)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(built) == 2
+    assert lines and lines[-1].startswith("sweep set-up: 2/2 case")
+
+
 # --- stopping -------------------------------------------------------------------------------
 
 #: ``vivjax sweep`` whose set-up (the plan of every case) receives SIGTERM
 _TERM_IN_SETUP = """
 import os, signal, sys
 import vivjax.sweep.run as run
-def make_plan(sweep):
+def make_plan(sweep, **options):
     os.kill(os.getpid(), signal.SIGTERM)
     raise AssertionError("SIGTERM did not stop the set-up")
 run.make_plan = make_plan

@@ -1,6 +1,7 @@
 """Running a sweep: the plan, one chunk of cases as one compiled vmapped function, the driver.
 
-:func:`make_plan` builds every case's model (``config_from_dict`` + ``build_model``), sets
+:func:`make_plan` builds every case's model (``config_from_dict`` + ``build_model``; a sweep
+of :data:`PLAN_PROGRESS_CASES` cases or more reports it as progress lines), sets
 the static force switches from all of them (``damped``, ``flowing``: on if any case needs
 them; a switch that is on where the forces vanish adds exact zeros) and checks that the
 cases differ only in array values of equal shapes, naming the swept key that changes a
@@ -152,10 +153,23 @@ def _static_change(sweep: Sweep, c: int, switched) -> str:
     )
 
 
-def make_plan(sweep: Sweep) -> tuple[Plan, list]:
-    """The plan and every case's (config, switched model, settings)."""
+#: sweeps of at least this many cases report the building of their cases (the set-up
+#: before the first chunk) as progress lines
+PLAN_PROGRESS_CASES = 64
+
+
+def make_plan(sweep: Sweep, progress: bool | None = False) -> tuple[Plan, list]:
+    """The plan and every case's (config, switched model, settings); ``progress`` reports
+    the cases built (:func:`vivjax.progress.progress_bar`, ``sweep set-up``)."""
     require_x64()
-    built = [build_case(sweep, c) for c in range(sweep.n_cases)]
+    bar = progress_bar(sweep.n_cases, "sweep set-up", "case", progress)
+    built = []
+    try:
+        for c in range(sweep.n_cases):
+            built.append(build_case(sweep, c))
+            bar.update(1)
+    finally:
+        bar.close()
     damped = any(m.section.damped for _, m, _ in built)
     flowing = any(m.fluid.flowing for _, m, _ in built)
     built = [(cfg, with_switches(m, damped=damped, flowing=flowing), st) for cfg, m, st in built]
@@ -451,7 +465,9 @@ def run_sweep(
     require_x64()
     check_chunk_memory(sweep)
     start = time.perf_counter()
-    plan, built = make_plan(sweep)
+    plan, built = make_plan(
+        sweep, progress=progress if sweep.n_cases >= PLAN_PROGRESS_CASES else False
+    )
     output = Path(output)
     if resume:
         writer = SweepWriter.resume(output, sweep)
