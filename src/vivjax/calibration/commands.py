@@ -31,7 +31,7 @@ from vivjax.calibration.output import plot_fit, plots_folder, write_fit
 from vivjax.calibration.problem import build_problem
 from vivjax.calibration.synth import load_synth_config, synthesize_record
 from vivjax.interrupts import StopRequest
-from vivjax.io.files import OutputError, check_output, claim_output
+from vivjax.io.files import OutputError, check_output, claim_output, named_files
 from vivjax.io.records import RecordError, write_record
 from vivjax.io.schema import ConfigError
 from vivjax.solvers.simulate import SimulationError
@@ -49,20 +49,6 @@ def _folder_problem(what: str, path: Path) -> list[str]:
     folder = path.parent
     if not folder.is_dir():
         return [f"{what} {str(path)!r}: the folder {str(folder)!r} does not exist"]
-    return []
-
-
-def _named_files(table, base_dir: Path) -> list[Path]:
-    """The files a hydrodynamics table names (table files, records), resolved against
-    ``base_dir``: every string value, at any depth, that is the path of an existing file."""
-    if isinstance(table, dict):
-        return [p for value in table.values() for p in _named_files(value, base_dir)]
-    if isinstance(table, list | tuple):
-        return [p for value in table for p in _named_files(value, base_dir)]
-    if isinstance(table, str | Path) and str(table):
-        path = Path(table).expanduser()
-        path = path if path.is_absolute() else Path(base_dir) / path
-        return [path] if path.is_file() else []
     return []
 
 
@@ -121,7 +107,7 @@ def calibrate_main(
     if problems:
         _report(CalibrationConfigError(problems, str(config)))
         return 2
-    inputs = [config, *cfg.records, *_named_files(cfg.hydrodynamics, cfg.base_dir)]
+    inputs = [config, *cfg.records, *named_files(cfg.hydrodynamics, cfg.base_dir)]
     claim, err = _claim(output, inputs, ckpt)
     if err is not None:
         _report(err)
@@ -211,7 +197,7 @@ def synth_main(
     if problems:
         _report(CalibrationConfigError(problems, str(config)))
         return 2
-    claim, err = _claim(output, [config, *_named_files(synth.get("hydrodynamics"), base_dir)])
+    claim, err = _claim(output, [config, *named_files(synth.get("hydrodynamics"), base_dir)])
     if err is not None:
         _report(err)
         return 2

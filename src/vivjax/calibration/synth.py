@@ -82,6 +82,7 @@ from vivjax.calibration.setups import (
     rigid_cylinder_model,
 )
 from vivjax.io.config import SCHEMA as MODEL_CONFIG_SCHEMA
+from vivjax.io.files import claim_output, named_files
 from vivjax.io.records import ModelInfo, Record, Run, write_record
 from vivjax.io.schema import ANY_TABLE, REQUIRED, ConfigError, Key, read_config_file, validate
 from vivjax.io.schema import positive as _pos
@@ -437,10 +438,14 @@ def write_synthetic_record(
     seed: int | None = None,
     noise: float | None = None,
 ) -> Record:
-    """Read a synth config, synthesise the record and write it to ``output`` (HDF5)."""
+    """Read a synth config, synthesise the record and write it to ``output`` (HDF5), which
+    :func:`vivjax.io.files.claim_output` checks first (not the config or a table it names).
+    """
     synth, base_dir = load_synth_config(config_path)
-    record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
-    write_record(output, record)
+    inputs = [config_path, *named_files(synth.get("hydrodynamics"), base_dir)]
+    with claim_output(output, inputs) as output:
+        record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
+        write_record(output, record)
     return record
 
 

@@ -139,6 +139,21 @@ def claim_output(
         yield out
 
 
+def named_files(table, base_dir: str | os.PathLike) -> list[Path]:
+    """The files a config table names (coefficient tables, records), resolved against
+    ``base_dir``: every string value, at any depth, that is the path of an existing file
+    (the inputs of :func:`claim_output` for configs without a dedicated list)."""
+    if isinstance(table, dict):
+        return [p for value in table.values() for p in named_files(value, base_dir)]
+    if isinstance(table, list | tuple):
+        return [p for value in table for p in named_files(value, base_dir)]
+    if isinstance(table, str | Path) and str(table):
+        path = Path(table).expanduser()
+        path = path if path.is_absolute() else Path(base_dir) / path
+        return [path] if path.is_file() else []
+    return []
+
+
 class OutputLock:
     """An exclusive lock on ``OUTPUT.lock`` for the life of a ``with`` block."""
 
