@@ -376,3 +376,22 @@ def test_claim_output_refuses_a_lock_file_that_is_an_input(tmp_path):
         with claim_output(tmp_path / "out.h5", [lock]):
             pass
     assert lock.read_text() == "an input\n"
+
+
+def _sigint_handler():
+    import signal
+
+    return int(signal.getsignal(signal.SIGINT))
+
+
+def test_local_workers_ignore_the_terminals_ctrl_c():
+    """A Ctrl-C at the terminal reaches the whole process group: the local workers ignore
+    it (their preload), so only the sweep's process stops, after the chunk in progress."""
+    import signal
+
+    pytest.importorskip("distributed")
+    from vivjax.sweep.distributed import dask_client
+
+    with dask_client(workers=1) as client:
+        handlers = client.run(_sigint_handler)
+    assert list(handlers.values()) == [int(signal.SIG_IGN)]

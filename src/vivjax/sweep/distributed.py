@@ -12,10 +12,11 @@ again on another (the scheduler's ``allowed-failures``). Results come back with
 ``as_completed``, in the order the chunks finish. Workers on other machines need vivjax
 installed and the table files the model config names at the same paths.
 
-Stopping: the local workers are started with SIGINT ignored, so a Ctrl-C at the terminal
-(sent to the whole process group) reaches only this process, which stops after the chunk
-in progress (:class:`vivjax.interrupts.StopRequest`) instead of the workers dying in the
-middle of their tasks and being restarted. The client and the cluster are closed with a
+Stopping: the local workers ignore SIGINT (this module is their Dask preload,
+:func:`dask_setup`), so a Ctrl-C at the terminal (sent to the whole process group) reaches
+only this process, which stops after the chunk in progress
+(:class:`vivjax.interrupts.StopRequest`) instead of the workers dying in the middle of
+their tasks and being restarted. The client and the cluster are closed with a
 timeout of :data:`CLOSE_TIMEOUT` seconds, the logs of Dask's shutdown (cancelled tasks,
 closed connections) silenced.
 
@@ -30,7 +31,6 @@ import importlib.util
 import logging
 import os
 import signal
-import threading
 import uuid
 from collections.abc import Callable, Iterable, Iterator
 
@@ -99,17 +99,10 @@ def _close(thing) -> None:
         thing.close(timeout=CLOSE_TIMEOUT)
 
 
-@contextlib.contextmanager
-def _sigint_ignored():
-    """SIGINT ignored while worker processes start (they inherit it); main thread only."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
+def dask_setup(worker) -> None:
+    """Dask preload of the local workers: SIGINT ignored (the worker's main thread)."""
+    with contextlib.suppress(ValueError):
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 @contextlib.contextmanager
@@ -124,14 +117,14 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         finally:
             _close(client)
         return
-    with _sigint_ignored():
-        cluster = LocalCluster(
-            n_workers=int(workers),
-            processes=True,
-            threads_per_worker=1,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-        )
+    cluster = LocalCluster(
+        n_workers=int(workers),
+        processes=True,
+        threads_per_worker=1,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+        preload=[__name__],
+    )
     try:
         client = Client(cluster)
         try:
