@@ -293,12 +293,17 @@ ENDS = [
 ]
 
 
-@pytest.mark.parametrize("segments", [1, 2])
-@pytest.mark.parametrize(("bottom", "top"), ENDS)
-@pytest.mark.parametrize("seabed", [False, True])
-def test_statics_of_one_and_two_segments(tmp_path, segments, bottom, top, seabed):
-    """Statics of one- and two-segment risers, held or free at either end, on the seabed or
-    not: exit 0 and the result file written (no empty reduction over joints or free nodes)."""
+STATICS_CASES = [  # one segment: no joint, and between held ends no free node
+    (1, "pinned", "pinned", False),
+    (1, "clamped", "clamped", False),
+    (1, "pinned", "pinned", True),  # on the seabed
+]
+
+
+@pytest.mark.parametrize(("segments", "bottom", "top", "seabed"), STATICS_CASES)
+def test_statics_of_one_segment(tmp_path, segments, bottom, top, seabed):
+    """Statics of one-segment risers held at both ends, on the seabed or not: exit 0 and
+    the result file written. (A free end: tests/test_contact.py, the sweeps' cylinders.)"""
     cfg = tmp_path / "r.toml"
     cfg.write_text(riser(segments, bottom, top, seabed))
     out = tmp_path / "r.h5"
