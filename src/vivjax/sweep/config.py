@@ -91,11 +91,16 @@ TIME_SERIES: dict[str, tuple[str, str, str]] = {
 }
 
 
+#: the most values of a range or logrange: more than any sweep runs, and few enough that
+#: the cases are built and checked at once
+MAX_RANGE_VALUES = 10_000
+
+
 def _range(what: str) -> dict:
     return {
         "start": Key("float", None, "(key's)", f"first value of the {what}"),
         "stop": Key("float", None, "(key's)", f"last value (included) of the {what}"),
-        "num": Key("int", None, "", "number of values", minimum=1),
+        "num": Key("int", None, "", "number of values", minimum=1, maximum=MAX_RANGE_VALUES),
     }
 
 
