@@ -199,6 +199,13 @@ def test_each_config_engine_refuses_huge_integers_and_non_finite_numbers(tmp_pat
 
     (line,) = _problems(parse_config, MODEL + "[simulation]\nmax_steps = 1000000000000\n")
     assert line == "simulation.max_steps = 1000000000000: must be <= 2147483647"
+    (line,) = _problems(parse_config, MODEL + "[simulation]\nduration = 1.0e12\n")
+    assert line == (
+        "simulation.duration = 1000000000000.0: 2e+12 saved states at "
+        "simulation.output_interval = 0.5; allowed at most 10000000 (a longer "
+        "output_interval or a shorter duration)"
+    )
+    parse_config(MODEL + "[simulation]\nduration = 5.0e6\n")  # 1e7 states: accepted
     (line,) = _problems(parse_config, MODEL + "[statics]\ntolerance = nan\n")
     assert line == "statics.tolerance = nan: must be a finite number"
     sweep = (

@@ -45,6 +45,10 @@ MAX_STRETCH_STRAIN = 1.0e-2
 #: the largest riser.segments accepted: beyond it the model outgrows memory and time.
 MAX_SEGMENTS = 20_000
 
+#: the most saved states of a run (simulation.duration / simulation.output_interval): ten
+#: million states of a riser of 100 nodes are already 24 GB per stored quantity.
+MAX_OUTPUTS = 10_000_000
+
 END_SCHEMA = {
     "position": Key("vec3", REQUIRED, "m", "position of the end"),
     "condition": Key(
@@ -388,6 +392,12 @@ def _cross_checks(cfg: dict, add) -> None:
         add(
             f"simulation.output_interval = {sim['output_interval']!r}: must not exceed "
             f"simulation.duration = {sim['duration']!r}"
+        )
+    elif (outputs := sim["duration"] / sim["output_interval"]) > MAX_OUTPUTS:
+        add(
+            f"simulation.duration = {sim['duration']!r}: {outputs:.3g} saved states at "
+            f"simulation.output_interval = {sim['output_interval']!r}; allowed at most "
+            f"{MAX_OUTPUTS} (a longer output_interval or a shorter duration)"
         )
 
 
