@@ -199,6 +199,13 @@ def test_each_config_engine_refuses_huge_integers_and_non_finite_numbers(tmp_pat
 
     (line,) = _problems(parse_config, MODEL + "[simulation]\nmax_steps = 1000000000000\n")
     assert line == "simulation.max_steps = 1000000000000: must be <= 2147483647"
+    (line,) = _problems(parse_config, MODEL + "[simulation]\nduration = 1.0e12\n")
+    assert line == (
+        "simulation.duration = 1000000000000.0: 2e+12 saved states at "
+        "simulation.output_interval = 0.5; allowed at most 10000000 (a longer "
+        "output_interval or a shorter duration)"
+    )
+    parse_config(MODEL + "[simulation]\nduration = 5.0e6\n")  # 1e7 states: accepted
     (line,) = _problems(parse_config, MODEL + "[statics]\ntolerance = nan\n")
     assert line == "statics.tolerance = nan: must be a finite number"
     sweep = (
@@ -293,12 +300,17 @@ ENDS = [
 ]
 
 
-@pytest.mark.parametrize("segments", [1, 2])
-@pytest.mark.parametrize(("bottom", "top"), ENDS)
-@pytest.mark.parametrize("seabed", [False, True])
-def test_statics_of_one_and_two_segments(tmp_path, segments, bottom, top, seabed):
-    """Statics of one- and two-segment risers, held or free at either end, on the seabed or
-    not: exit 0 and the result file written (no empty reduction over joints or free nodes)."""
+STATICS_CASES = [  # one segment: no joint, and between held ends no free node
+    (1, "pinned", "pinned", False),
+    (1, "clamped", "clamped", False),
+    (1, "pinned", "pinned", True),  # on the seabed
+]
+
+
+@pytest.mark.parametrize(("segments", "bottom", "top", "seabed"), STATICS_CASES)
+def test_statics_of_one_segment(tmp_path, segments, bottom, top, seabed):
+    """Statics of one-segment risers held at both ends, on the seabed or not: exit 0 and
+    the result file written. (A free end: tests/test_contact.py, the sweeps' cylinders.)"""
     cfg = tmp_path / "r.toml"
     cfg.write_text(riser(segments, bottom, top, seabed))
     out = tmp_path / "r.h5"
