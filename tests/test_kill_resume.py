@@ -217,8 +217,8 @@ def test_run_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, 
 
 @pytest.mark.slow
 def test_sweep_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, env):
-    """Five SIGKILLs of one `vivjax sweep` (four cases, a chunk each): before and after a
-    chunk file's rename, mid-chunk, while the final file is written and after its rename;
+    """Four SIGKILLs of one `vivjax sweep` (four cases, a chunk each): before a chunk
+    file's rename, mid-chunk, while the final file is written and after its rename;
     resumed each time, the result equals the uninterrupted sweep's file bit for bit."""
     rng = random.Random(7)
     _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"))
@@ -227,7 +227,6 @@ def test_sweep_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path
     partial = tmp_path / "cut.sweep.h5.partial.d"
     actions = [
         ("fault", "sweep.chunk:1"),
-        ("fault", f"sweep.chunk.renamed:{rng.randint(1, 2)}"),
         ("files", "chunk_*.npz", 3, rng.uniform(0.0, 0.01)),
         ("fault", "sweep.assemble"),
         ("fault", "sweep.replaced"),

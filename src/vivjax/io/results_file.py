@@ -241,6 +241,7 @@ class ResultWriteError(RunError, OSError):
 _CHECKPOINT_FIELDS = (("position", "m"), ("velocity", "m/s"), ("lift", "1"))
 _HEADER, _STATIC = "run.json", "static.npz"
 _FORMAT = "vivjax-run-partial-1"
+_BATCH_BYTES = 64 << 20
 
 
 def partial_folder(path) -> Path:
@@ -525,19 +526,35 @@ class ResultWriter:
         return scales
 
     def _assemble(self, f):
+        """Write the chunks into the open file, in batches of up to ``_BATCH_BYTES``
+        (one HDF5 write per dataset and batch; the first chunk alone where it sets the
+        datasets' chunk shape)."""
         self._layout(f)
-        n0, last = 0, None
+        n0, last, batch, size = 0, None, [], 0
+
+        def flush():
+            nonlocal n0, batch, size
+            if batch:
+                time = np.concatenate([a["time"] for a in batch])
+                q = {k: np.concatenate([a[f"q_{k}"] for a in batch]) for k in QUANTITIES}
+                _write_chunk(f, n0, time, q)
+                n0 += time.shape[0]
+            batch, size = [], 0
+
         for k in range(self.chunks):
             name = self.partial / _chunk_name(k)
             arrays = load_arrays(name)
-            if arrays is None or int(arrays["first"]) != n0:
+            if arrays is None or int(arrays["first"]) != n0 + sum(a["time"].size for a in batch):
                 raise OSError(f"{name} is damaged")
-            _write_chunk(f, n0, arrays["time"], {k: arrays[f"q_{k}"] for k in QUANTITIES})
-            n0 += arrays["time"].shape[0]
+            batch.append(arrays)
+            size += sum(a.nbytes for a in arrays.values())
             if "state_position" in arrays:
                 last = arrays
+            if size > _BATCH_BYTES or "time" not in f:
+                flush()
             if k == self.chunks // 2:
                 fault_point("run.assemble")
+        flush()
         if last is not None:
             _write_checkpoint(f, last, _end_of(last))
         if "time" in f and f["time"].shape[0] > n0:
