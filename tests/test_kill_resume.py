@@ -314,6 +314,43 @@ def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     assert not partial.exists()
 
 
+def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkeypatch):
+    """A time integration that fails after two chunks leaves their outputs under the final
+    name, marked ``incomplete``, equal to the first outputs of the whole run, and no
+    partial folder."""
+    from vivjax import pipeline
+    from vivjax.io.config import load_config
+    from vivjax.solvers.simulate import SimulationError
+
+    cfg = tmp_path / "beam.toml"
+    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 2.4", "duration = 0.8")))
+    config = load_config(cfg)
+    pipeline.run_dynamics(config, tmp_path / "whole.h5", progress=False)
+    real = pipeline.simulate
+
+    def failing_after_two_chunks(*args, on_chunk, **kwargs):
+        calls = []
+
+        def chunk(times, *rest):
+            on_chunk(times, *rest)
+            calls.append(times)
+            if len(calls) == 2:
+                raise SimulationError("diverged", time=float(times[-1]))
+
+        return real(*args, on_chunk=chunk, **kwargs)
+
+    monkeypatch.setattr(pipeline, "simulate", failing_after_two_chunks)
+    out = tmp_path / "failed.h5"
+    with pytest.raises(SimulationError):
+        pipeline.run_dynamics(config, out, progress=False)
+    with h5py.File(tmp_path / "whole.h5") as a, h5py.File(out) as b:
+        assert "incomplete" in b.attrs and b["time"].shape == (4,)
+        for key in ("time", "nodes/position", "segments/effective_tension", "reactions/top"):
+            np.testing.assert_array_equal(a[key][:4], b[key][...], err_msg=key)
+        assert b["checkpoint"].attrs["outputs"] == 4
+    assert not (tmp_path / "failed.h5.partial.d").exists()
+
+
 def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, capsys):
     """A table file named by the base config that changed since the sweep started is
     refused on resume (exit 2, the file named), as is a truncated header; a truncated
