@@ -274,10 +274,12 @@ def new_partial_folder(folder: Path, write) -> None:
     tmp.mkdir(parents=True)
     try:
         write(tmp)
-        fsync_path(tmp)
+        with contextlib.suppress(OSError):  # a folder that cannot be opened (Windows)
+            fsync_path(tmp)
         remove_tree(folder)
         os.replace(tmp, folder)
-        fsync_path(folder.parent)
+        with contextlib.suppress(OSError):
+            fsync_path(folder.parent)
     except BaseException:
         remove_tree(tmp)
         raise
@@ -442,7 +444,7 @@ class ResultWriter:
         verified, kept, ck, end = [], 0, None, 0
         while True:
             arrays = load_arrays(self.partial / _chunk_name(len(verified)))
-            if arrays is None or int(arrays["first"]) != end:
+            if arrays is None or "time" not in arrays or int(arrays.get("first", -1)) != end:
                 break
             verified.append(_chunk_name(len(verified)))
             end = _end_of(arrays)
