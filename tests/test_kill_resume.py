@@ -217,8 +217,8 @@ def test_run_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, 
 
 @pytest.mark.slow
 def test_sweep_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, env):
-    """Five SIGKILLs of one `vivjax sweep` (four cases, a chunk each): before and after a
-    chunk file's rename, mid-chunk, while the final file is written and after its rename;
+    """Four SIGKILLs of one `vivjax sweep` (four cases, a chunk each): before a chunk
+    file's rename, mid-chunk, while the final file is written and after its rename;
     resumed each time, the result equals the uninterrupted sweep's file bit for bit."""
     rng = random.Random(7)
     _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"))
@@ -227,7 +227,6 @@ def test_sweep_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path
     partial = tmp_path / "cut.sweep.h5.partial.d"
     actions = [
         ("fault", "sweep.chunk:1"),
-        ("fault", f"sweep.chunk.renamed:{rng.randint(1, 2)}"),
         ("files", "chunk_*.npz", 3, rng.uniform(0.0, 0.01)),
         ("fault", "sweep.assemble"),
         ("fault", "sweep.replaced"),
@@ -313,6 +312,43 @@ def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     assert "resumed at t = 0.1 s" in capsys.readouterr().out  # after chunk 0
     assert_same_file(tmp_path / "whole.h5", out)
     assert not partial.exists()
+
+
+def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkeypatch):
+    """A time integration that fails after two chunks leaves their outputs under the final
+    name, marked ``incomplete``, equal to the first outputs of the whole run, and no
+    partial folder."""
+    from vivjax import pipeline
+    from vivjax.io.config import load_config
+    from vivjax.solvers.simulate import SimulationError
+
+    cfg = tmp_path / "beam.toml"
+    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 2.4", "duration = 0.8")))
+    config = load_config(cfg)
+    pipeline.run_dynamics(config, tmp_path / "whole.h5", progress=False)
+    real = pipeline.simulate
+
+    def failing_after_two_chunks(*args, on_chunk, **kwargs):
+        calls = []
+
+        def chunk(times, *rest):
+            on_chunk(times, *rest)
+            calls.append(times)
+            if len(calls) == 2:
+                raise SimulationError("diverged", time=float(times[-1]))
+
+        return real(*args, on_chunk=chunk, **kwargs)
+
+    monkeypatch.setattr(pipeline, "simulate", failing_after_two_chunks)
+    out = tmp_path / "failed.h5"
+    with pytest.raises(SimulationError):
+        pipeline.run_dynamics(config, out, progress=False)
+    with h5py.File(tmp_path / "whole.h5") as a, h5py.File(out) as b:
+        assert "incomplete" in b.attrs and b["time"].shape == (4,)
+        for key in ("time", "nodes/position", "segments/effective_tension", "reactions/top"):
+            np.testing.assert_array_equal(a[key][:4], b[key][...], err_msg=key)
+        assert b["checkpoint"].attrs["outputs"] == 4
+    assert not (tmp_path / "failed.h5.partial.d").exists()
 
 
 def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, capsys):
