@@ -330,6 +330,24 @@ def test_modes_of_one_held_segment_refused(tmp_path, bottom, top):
     assert "riser.segments = 1" in line and "at least 2 segments or a free end" in line
 
 
+def test_run_of_one_held_segment_and_its_post_processing(tmp_path):
+    """A one-segment run between pinned ends writes its result (joint series of width 0);
+    `vivjax post` refuses it in one line: stresses are evaluated at joints and it has none."""
+    cfg = tmp_path / "r.toml"
+    cfg.write_text(riser(1) + "\n[simulation]\nduration = 1.0\noutput_interval = 0.1\n")
+    out = tmp_path / "r.h5"
+    rc, err = cli("run", cfg, "-o", out, "--no-progress")
+    assert rc == 0, err
+    import h5py
+
+    with h5py.File(out) as f:
+        assert f["joints/bending_moment"].shape == (10, 0)  # outputs at 0.1 .. 1 s
+        assert f["segments/effective_tension"].shape == (10, 1)
+    rc, err = cli("post", out, "-o", tmp_path / "p.h5", "--no-plots")
+    assert rc == 2
+    assert "1 segment and no joint" in one_line(err)
+
+
 def test_stretched_riser_refused_above_the_elastic_limit(tmp_path):
     """100 m between ends 640 m apart: strain 5.4, refused by `check` and `run`, one line with
     the keys and the strain; a strain under the limit only warns."""

@@ -80,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("config", nargs="?", help="TOML or YAML config (default: built-in example)")
     r.add_argument("-o", "--output", help="result file (default: CONFIG stem + .h5)")
     r.add_argument(
-        "--resume", action="store_true", help="continue an interrupted run from OUTPUT.partial"
+        "--resume", action="store_true", help="continue an interrupted run from OUTPUT.partial.d"
     )
     r.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
     for verb, suffix in (("statics", ".statics.h5"), ("modes", ".modes.h5")):

@@ -199,7 +199,7 @@ def dynamics_summary(path, note: str = "") -> str:
         t = f["time"][...]
         top = np.linalg.norm(f["reactions/top"][...], axis=-1).max()
         stress = f["segments/max_tensile_stress"][...].max()
-        moment = f["joints/bending_moment"][...].max()
+        moment = f["joints/bending_moment"][...].max(initial=0.0)  # no joint: one segment
         steps = int(f["checkpoint"].attrs.get("solver_steps", 0)) if "checkpoint" in f else 0
     return (
         f"dynamics: {t[-1]:g} s simulated{note}, {t.size} outputs, {steps} solver steps\n"

@@ -140,6 +140,18 @@ def _early():
     return dcpl
 
 
+def _max_tail(shape):
+    """HDF5 maximum shape of the axes after time: fixed, except an empty axis (unlimited, so
+    that its chunk of 1 fits)."""
+    return tuple(d if d > 0 else None for d in shape[1:])
+
+
+def _chunk_tail(shape):
+    """HDF5 chunk sizes of the axes after time: the axis itself, at least 1 (a riser of one
+    segment has no joint: its joint series are (time, 0), and chunks must be positive)."""
+    return tuple(max(1, d) for d in shape[1:])
+
+
 def _create(root, key, data, scales, time=None, total=None):
     """Create one quantity in its group, its coordinates attached (time, arc length,
     component, each a dimension scale in the same group so xarray sees them). With
@@ -155,8 +167,8 @@ def _create(root, key, data, scales, time=None, total=None):
             _name(key),
             shape=shape,
             dtype=np.float64,
-            maxshape=(None,) + shape[1:],
-            chunks=(max(1, min(total, 64)),) + shape[1:],
+            maxshape=(None,) + _max_tail(shape),
+            chunks=(max(1, min(total, 64)),) + _chunk_tail(shape),
             dcpl=_early(),
         )
         dims.append(g["time"] if "time" in g else _time_scale(g, np.zeros(total), reserve=True))
@@ -165,8 +177,8 @@ def _create(root, key, data, scales, time=None, total=None):
         ds = g.create_dataset(
             _name(key),
             data=data,
-            maxshape=(None,) + shape[1:],
-            chunks=(max(1, min(shape[0], 64)),) + shape[1:],
+            maxshape=(None,) + _max_tail(shape),
+            chunks=(max(1, min(shape[0], 64)),) + _chunk_tail(shape),
         )
         dims.append(g["time"] if "time" in g else _time_scale(g, time))
     else:

@@ -873,6 +873,12 @@ def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
         for x in items
     ]
     _same_mesh(cases)
+    if cases[0].arc["joints"].size == 0:
+        raise ConfigError(
+            f"{cases[0].path}: the riser has {cases[0].model.n_segments} segment and no joint, "
+            "where stresses and fatigue are evaluated; post-processing needs at least 2 "
+            "segments or a clamped end"
+        )
     warnings = [w for c in cases for w in c.warnings]
     st = _settings(fatigue_config)
     probs = [c.probability for c in cases]

@@ -39,7 +39,7 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
         "-o", "--output", default=None, help="results (HDF5; default: CONFIG stem + .sweep.h5)"
     )
     parser.add_argument(
-        "--resume", action="store_true", help="continue an interrupted sweep from OUTPUT.partial"
+        "--resume", action="store_true", help="continue an interrupted sweep from OUTPUT.partial.d"
     )
     where = parser.add_mutually_exclusive_group()
     where.add_argument(
