@@ -25,7 +25,8 @@ ZETA = 0.02
 
 def string(extra: str = "", segments: int = 10) -> str:
     """A 13 m tensioned beam in air without gravity (T about 1000 N, EI 30 N m2, 2.5 kg/m,
-    EA 2e5 N, stretched 0.5 %: a low axial frequency keeps Rayleigh's beta K affordable for Verlet)."""
+    EA 2e5 N, stretched 0.5 %: a low axial frequency keeps Rayleigh's beta K affordable for
+    Verlet)."""
     return (
         AIR.format(g=0.0)
         + f"""
