@@ -27,7 +27,7 @@ from cases import tensioned_beam
 RUN = """
 [simulation]
 solver = "verlet"
-duration = 2.4
+duration = 9.6
 output_interval = 0.05
 chunk_outputs = 2
 [[riser.point_loads]]
@@ -175,10 +175,11 @@ def kill_and_resume(args, out, partial, actions, env, timeout=300):
 
 @pytest.mark.slow
 def test_run_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, env):
-    """Eleven SIGKILLs of one `vivjax run` (48 outputs in 24 chunks) at seeded moments:
-    while it compiles (the cache empty), mid-chunk, between a chunk file's write and its
-    rename and after it, at start-up, while the final file is written and after its rename;
-    resumed each time, the result equals the uninterrupted run's file bit for bit."""
+    """Eleven SIGKILLs of one `vivjax run` (192 outputs in 96 chunks: a kill that comes late
+    on a fast machine with a warm cache still leaves chunks to the next) at seeded moments:
+    while it compiles, mid-chunk, between a chunk file's write and its rename and after it,
+    at start-up, while the final file is written and after its rename; resumed each time,
+    the result equals the uninterrupted run's file bit for bit."""
     rng = random.Random(20261224)
     cfg = tmp_path / "beam.toml"
     cfg.write_text(tensioned_beam(6, extra=RUN))
@@ -211,7 +212,7 @@ def test_run_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path, 
     assert rc == 0
     assert_same_file(tmp_path / "whole.h5", out)
     with h5py.File(out) as f:
-        assert f["time"].shape == (48,)
+        assert f["time"].shape == (192,)
     print(f"{kills} kills survived in {wall:.1f} s")
 
 
@@ -221,7 +222,7 @@ def test_sweep_killed_again_and_again_resumes_to_the_uninterrupted_file(tmp_path
     file's rename, mid-chunk, while the final file is written and after its rename;
     resumed each time, the result equals the uninterrupted sweep's file bit for bit."""
     rng = random.Random(7)
-    _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"))
+    _beam_in_current(tmp_path, RUN.replace("duration = 9.6", "duration = 0.6"))
     (tmp_path / "sweep.toml").write_text(SWEEP)
     out = tmp_path / "cut.sweep.h5"
     partial = tmp_path / "cut.sweep.h5.partial.d"
@@ -286,7 +287,7 @@ def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     from vivjax.io.config import load_config
 
     cfg = tmp_path / "beam.toml"
-    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 2.4", "duration = 0.8")))
+    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 9.6", "duration = 0.8")))
     config = load_config(cfg)
     pipeline.run_dynamics(config, tmp_path / "whole.h5", progress=False)
     out = tmp_path / "cut.h5"
@@ -323,7 +324,7 @@ def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkey
     from vivjax.solvers.simulate import SimulationError
 
     cfg = tmp_path / "beam.toml"
-    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 2.4", "duration = 0.8")))
+    cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 9.6", "duration = 0.8")))
     config = load_config(cfg)
     pipeline.run_dynamics(config, tmp_path / "whole.h5", progress=False)
     real = pipeline.simulate
@@ -355,7 +356,7 @@ def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, cap
     """A table file named by the base config that changed since the sweep started is
     refused on resume (exit 2, the file named), as is a truncated header; a truncated
     chunk file is run again."""
-    _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"))
+    _beam_in_current(tmp_path, RUN.replace("duration = 9.6", "duration = 0.6"))
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP.replace("0.4, 0.5, 0.6, 0.7", "0.4, 0.5"))
     out = tmp_path / "s.sweep.h5"
@@ -372,12 +373,12 @@ def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, cap
 
     with pytest.raises(SweepInterrupted):
         run_sweep(load_sweep(sweep), out, progress=False, modes=False, on_chunk=stop)
-    _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"), cd=2.0)
+    _beam_in_current(tmp_path, RUN.replace("duration = 9.6", "duration = 0.6"), cd=2.0)
     capsys.readouterr()
     assert resume() == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cd.csv has changed since the sweep started" in err[0], err
-    _beam_in_current(tmp_path, RUN.replace("duration = 2.4", "duration = 0.6"))
+    _beam_in_current(tmp_path, RUN.replace("duration = 9.6", "duration = 0.6"))
     partial = tmp_path / "s.sweep.h5.partial.d"
     header = partial / "sweep.json"
     text = header.read_text()

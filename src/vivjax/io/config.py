@@ -364,7 +364,8 @@ def _cross_checks(cfg: dict, add) -> None:
         )
     below = [e for e in ("bottom", "top") if riser[e]["position"][2] < seabed - tol]
     strain = None if below else _chord_strain(riser)  # an end refused above: one line
-    if strain is not None and strain > MAX_STRETCH_STRAIN:
+    # the limit itself is allowed: a length written as chord / 1.01 rounds to just above it
+    if strain is not None and strain > MAX_STRETCH_STRAIN * (1.0 + 1e-9):
         add(
             f"riser.length = {riser['length']:g}: shorter than the distance between "
             "riser.bottom.position and riser.top.position "
