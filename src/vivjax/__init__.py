@@ -15,6 +15,7 @@ Layout of the package (each subpackage's docstring says what it may import):
   result files.
 - :mod:`vivjax.post`: quantities from states (tensions, stresses), stresses around the
   section, fatigue, envelopes.
+- :mod:`vivjax.viv`: frequency-domain VIV prediction (power balance per mode).
 - :mod:`vivjax.calibration`: losses, parameters and fits of coefficient tables.
 - :mod:`vivjax.pipeline` and :mod:`vivjax.cli`: what the command line does.
 
@@ -115,6 +116,9 @@ _PUBLIC: dict[str, str] = {
     "RecordLift": "vivjax.physics.lift",
     # post-processing
     "plot_result": "vivjax.post.plots",
+    # frequency-domain VIV prediction
+    "predict_viv": "vivjax.viv.predict",
+    "VIVPrediction": "vivjax.viv.predict",
 }
 
 __all__ = ["__version__", *_PUBLIC]

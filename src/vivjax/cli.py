@@ -1,4 +1,4 @@
-"""The ``vivjax`` command: run, statics, modes, check, plot, post, sweep, calibrate, synth.
+"""The ``vivjax`` command: run, statics, modes, check, plot, post, viv, sweep, calibrate, synth.
 
 The parser is built without importing JAX, so ``vivjax --help`` and ``vivjax --version``
 answer at once; each verb's handler is imported when it runs. The CLI turns on float64
@@ -38,6 +38,10 @@ _VERBS = {
     "post": (
         "vivjax.post.command:post_from_args",
         "stresses, envelopes and fatigue of a result file",
+    ),
+    "viv": (
+        "vivjax.viv.command:viv_from_args",
+        "frequency-domain VIV prediction from the modes and the Ce table (power balance)",
     ),
     "sweep": (
         "vivjax.sweep.command:sweep_from_args",
@@ -104,6 +108,13 @@ def _parser() -> argparse.ArgumentParser:
     po.add_argument("--fatigue", help="fatigue config (TOML or YAML)")
     po.add_argument("-o", "--output", help="post-processing file (default: RESULT stem + .post.h5)")
     po.add_argument("--no-plots", action="store_true", help="write no PNG range graphs")
+
+    vv = add["viv"]
+    vv.add_argument("config", help="TOML or YAML model config")
+    vv.add_argument("--fatigue", help="fatigue config of vivjax post (TOML or YAML)")
+    vv.add_argument("-o", "--output", help="prediction file (default: CONFIG stem + .viv.h5)")
+    vv.add_argument("--competition", choices=("dominant", "time_sharing"), default="dominant")
+    vv.add_argument("--damping-ratio", type=float, help="modal structural damping ratio")
 
     sw = add["sweep"]
     sw.add_argument("config", help="sweep config (TOML or YAML)")

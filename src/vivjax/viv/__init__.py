@@ -1,0 +1,16 @@
+"""Frequency-domain VIV prediction from the modes and the Ce / Ca tables (``vivjax viv``).
+
+- :mod:`~vivjax.viv.balance`: the power balance of one cross-flow mode and its root
+  (pure jax, differentiable in the tables, the damping ratio and the current scale);
+- :mod:`~vivjax.viv.damage`: narrow-band (Rayleigh) fatigue damage at a mode's frequency,
+  one- and two-slope S-N curves;
+- :mod:`~vivjax.viv.response`: every candidate mode, mode competition (dominant mode,
+  time sharing), RMS A/D, curvature, stress and damage along the riser;
+- :mod:`~vivjax.viv.predict`: :func:`~vivjax.viv.predict.predict_viv`, the inputs from a
+  model at its static state;
+- :mod:`~vivjax.viv.command`: ``vivjax viv`` (HDF5 output and summary).
+
+Imports :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers`, :mod:`vivjax.io`
+and :mod:`vivjax.post`; never calibration. Importing this package imports none of its
+modules. Equations: docs/viv.md.
+"""

@@ -1,0 +1,256 @@
+"""``vivjax viv CONFIG [--fatigue FATIGUE] [-o VIV.h5]``: the prediction, its file, its summary.
+
+The model config is that of ``vivjax run``: statics, the wet modes, then
+:func:`vivjax.viv.predict.predict_viv` with the config's response lift model's
+``excitation`` table (the built-in ``"synthetic"`` for any other lift model) and the
+fatigue config of ``vivjax post``. The modal structural damping ratio is ``--damping-ratio``,
+else ``riser.damping.modal`` where the config has it, else 0.005. The output (default
+``CONFIG stem + .viv.h5`` in the current folder) is checked before any work (not a folder,
+not an input) and written atomically; every dataset has a ``units`` attribute, arc lengths
+are its dimension scales. Layout: docs/viv.md.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from vivjax.io.config import ConfigError
+
+UNITS = {
+    "frequency": ("Hz", "response frequency of the mode (added mass at its amplitude)"),
+    "frequency_rest": ("Hz", "wet natural frequency at rest (solve_modes)"),
+    "mode_index": ("1", "index of the mode in the list of solve_modes (0 = lowest)"),
+    "amplitude": ("m", "modal amplitude A: largest cross-flow displacement amplitude"),
+    "peak_ad": ("1", "largest amplitude A/D along the riser"),
+    "status": ("1", "0 no response, 1 power balance solved, 2 capped at Ce's largest A/D"),
+    "power_in": ("W", "power input over the excitation zone"),
+    "power_out": ("W", "power dissipated: fluid damping outside the zone + structural"),
+    "power_ratio": ("1", "power input over the largest power input of the modes"),
+    "time_fraction": ("1", "fraction of the time the mode responds (competition rule)"),
+    "cross_flow_share": ("1", "share of the modal mass moving cross-flow"),
+}
+
+
+def _put(g, name, data, units, long_name, scale=None):
+    ds = g.create_dataset(name, data=np.asarray(data))
+    ds.attrs["units"] = units
+    ds.attrs["long_name"] = long_name
+    if scale is not None:
+        ds.dims[len(ds.shape) - 1 if scale[0] == -1 else scale[0]].attach_scale(scale[1])
+    return ds
+
+
+def write_viv(path: Path, pred, config_text: str = "") -> None:
+    """The prediction as HDF5 (layout in docs/viv.md), atomically."""
+    import h5py
+
+    from vivjax import __version__
+    from vivjax.io.files import atomic_write
+
+    res = pred.response
+    freq = res["omega"] / (2 * np.pi)
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as f:
+            f.attrs["vivjax_version"] = __version__
+            f.attrs["config"] = config_text
+            for k, v in pred.settings.items():
+                f.attrs[k] = v
+            f.attrs["excitation_source"] = pred.excitation_source
+            f.attrs["dominant_mode"] = -1 if pred.dominant is None else int(pred.dominant)
+            s = _put(
+                f,
+                "arc_length_segments",
+                pred.arc_segments,
+                "m",
+                "unstretched arc length of the segment midpoints from the bottom end",
+            )
+            s.make_scale("arc_length_segments")
+            j = _put(
+                f,
+                "arc_length_joints",
+                pred.arc_joints,
+                "m",
+                "unstretched arc length of the joints from the bottom end",
+            )
+            j.make_scale("arc_length_joints")
+            th = _put(
+                f,
+                "theta",
+                pred.theta,
+                "rad",
+                "angle around the section from e1 towards e2 (as vivjax post)",
+            )
+            th.make_scale("theta")
+            _put(
+                f,
+                "current_speed",
+                pred.speed,
+                "m/s",
+                "normal current speed at full current",
+                (0, s),
+            )
+            m = f.create_group("modes")
+            values = dict(
+                frequency=freq,
+                frequency_rest=pred.frequency_rest,
+                mode_index=pred.modes,
+                amplitude=res["amplitude"],
+                peak_ad=res["ad"].max(axis=-1, initial=0.0),
+                status=res["status"],
+                power_in=res["power_in"],
+                power_out=res["power_out"],
+                power_ratio=res["power_ratio"],
+                time_fraction=res["time_fraction"],
+                cross_flow_share=pred.cross_flow_share,
+            )
+            for name, v in values.items():
+                _put(m, name, v, *UNITS[name])
+            _put(m, "ad", res["ad"], "1", "amplitude A/D of each mode at its amplitude", (1, s))
+            _put(
+                m,
+                "excitation_zone",
+                res["zone"].astype(np.int8),
+                "1",
+                "1 where Ce(A/D, f D / U) > 0 at the mode's amplitude",
+                (1, s),
+            )
+            _put(m, "reduced_frequency", res["fhat"], "1", "f D / U of the mode", (1, s))
+            r = f.create_group("response")
+            _put(r, "rms_ad", res["rms_ad"], "1", "RMS cross-flow A/D", (0, s))
+            _put(r, "rms_curvature", res["rms_curvature"], "1/m", "RMS curvature", (0, j))
+            st = _put(
+                r,
+                "stress_range",
+                2 * np.sqrt(2) * res["stress_rms"],
+                "Pa",
+                "2 sqrt(2) x RMS bending stress (with SCF): the range of a sinusoid of that RMS",
+                (0, j),
+            )
+            st.dims[1].attach_scale(th)
+            if "damage_per_year" in res:
+                g = f.create_group("fatigue")
+                dpy = res["damage_per_year"]
+                with np.errstate(divide="ignore"):
+                    life_pt = np.where(dpy > 0, 1.0 / (pred.problem.dff * dpy), np.inf)
+                for name, data, units, what in (
+                    ("damage_per_year", dpy, "1/year", "narrow-band damage per year"),
+                    ("life_per_point", life_pt, "year", "fatigue life with the DFF"),
+                ):
+                    ds = _put(g, name, data, units, what, (0, j))
+                    ds.dims[1].attach_scale(th)
+                _put(
+                    g,
+                    "life",
+                    life_pt.min(axis=-1),
+                    "year",
+                    "shortest life around the section",
+                    (0, j),
+                )
+                c = pred.critical
+                _put(g, "critical_arc_length", c["arc_length"], "m", "critical joint")
+                _put(g, "critical_angle", c["theta"], "rad", "critical point's angle")
+                _put(g, "critical_life", c["life"], "year", "life at the critical point")
+                _put(g, "dff", pred.problem.dff, "1", "design fatigue factor")
+                _put(g, "scf", pred.problem.scf, "1", "stress concentration factor")
+                _put(g, "thickness", pred.problem.thickness, "m", "S-N thickness")
+                g.attrs["sn_curve"] = pred.problem.curve.name
+                g.attrs["sn_environment"] = pred.problem.curve.environment
+
+    atomic_write(path, write)
+
+
+def summary_lines(pred) -> list[str]:
+    """The one-screen summary: dominant mode, frequency, peak A/D, critical location, life."""
+    res = pred.response
+    lines = [
+        f"excitation band (Ce > 0 at A/D = 0): f D / U = {pred.band[0]:.3g} to {pred.band[1]:.3g}"
+        f"; {len(pred.modes)} candidate cross-flow mode(s); competition "
+        f"{pred.settings['competition']}; structural damping ratio "
+        f"{pred.settings['structural_damping_ratio']:g}"
+    ]
+    if pred.dominant is None:
+        lines.append("no mode responds (no VIV): fatigue life infinite")
+        return lines
+    k = pred.dominant
+    f = res["omega"][k] / (2 * np.pi)
+    p = np.cumsum(res["power_in_segment"][k])
+    lo, hi = np.searchsorted(p, [0.05 * p[-1], 0.95 * p[-1]])
+    hi = min(hi, p.size - 1)
+    zone_length = float(np.sum(np.asarray(pred.problem.segments.length) * res["zone"][k]))
+    lines.append(
+        f"dominant mode: {int(pred.modes[k]) + 1} of the modes ({f:.4g} Hz; "
+        f"{pred.frequency_rest[k]:.4g} Hz at rest), peak A/D {res['ad'][k].max():.3g}; "
+        f"excitation zone (Ce > 0) {zone_length:.4g} m of the riser, 90 % of the power input "
+        f"between arc lengths {pred.arc_segments[lo]:.6g} and {pred.arc_segments[hi]:.6g} m"
+        + (" (capped at the table's largest A/D)" if res["status"][k] == 2 else "")
+    )
+    share = np.flatnonzero(res["time_fraction"] > 0)
+    if len(share) > 1:
+        parts = ", ".join(
+            f"{int(pred.modes[i]) + 1} ({res['time_fraction'][i]:.2f})" for i in share
+        )
+        lines.append(f"time sharing: modes (time fraction) {parts}")
+    i = int(np.argmax(res["rms_ad"]))
+    lines.append(
+        f"largest RMS A/D {res['rms_ad'][i]:.3g} at arc length {pred.arc_segments[i]:.6g} m"
+    )
+    c = pred.critical
+    if c is None:
+        lines.append("no fatigue config (--fatigue): no damage or life")
+    else:
+        life = "infinite" if not math.isfinite(c["life"]) else f"{c['life']:.4g} years"
+        pc = pred.problem
+        lines.append(
+            f"critical location: arc length {c['arc_length']:.6g} m from the bottom, angle "
+            f"{math.degrees(c['theta']):.4g} deg; fatigue life {life} (DFF {pc.dff:g}, "
+            f"curve {pc.curve.name} {pc.curve.environment}, narrow band)"
+        )
+    return lines
+
+
+def _config_damping(config) -> float | None:
+    damping = config.data.get("riser", {}).get("damping")
+    value = damping.get("modal") if isinstance(damping, dict) else None
+    return float(value) if isinstance(value, int | float) else None
+
+
+def viv_from_args(args) -> int:
+    """``vivjax viv CONFIG [--fatigue F] [-o OUT] [--competition C] [--damping-ratio Z]``."""
+    from vivjax import pipeline
+    from vivjax.commands import _config
+    from vivjax.io.build import input_files
+    from vivjax.io.files import OutputLock, check_output
+    from vivjax.post.fatigue_config import load_fatigue_config
+    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
+
+    config_path, config = _config(args)
+    fatigue = load_fatigue_config(args.fatigue) if args.fatigue else None
+    zeta = args.damping_ratio
+    if zeta is None:
+        zeta = _config_damping(config)
+    if zeta is None:
+        zeta = DEFAULT_DAMPING_RATIO
+    if not (math.isfinite(zeta) and 0 <= zeta < 1):
+        raise ConfigError(f"--damping-ratio = {zeta:g}: must be at least 0 and below 1")
+    stem = Path(config_path).stem
+    out = Path(args.output) if args.output else Path(stem + ".viv.h5")
+    inputs = [config.source, *input_files(config), args.fatigue]
+    out = check_output(out, inputs)
+    with OutputLock(out):
+        outcome = pipeline.run_statics(config)
+        pred = predict_viv(
+            outcome.model,
+            outcome.solution.position,
+            structural_damping_ratio=zeta,
+            fatigue=fatigue,
+            competition=args.competition,
+        )
+        write_viv(out, pred, config.text)
+    for line in summary_lines(pred):
+        print(line)
+    print(f"prediction written to {out}")
+    return 0
