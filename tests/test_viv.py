@@ -234,3 +234,43 @@ def test_cli_summary_file_and_bad_input(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and word in err[0] and "Traceback" not in err[0]
     assert (cfg.read_bytes(), fat.read_bytes()) == before
+
+
+def test_added_mass_table_at_the_response_amplitude(string):
+    """Ca(A/D) rising from 1 at rest to 2 at A/D = 1 (two grid points: PCHIP with zero end
+    slopes, Ca = 1 + 3 a^2 - 2 a^3) goes through the Ca-frequency iteration: at the
+    predicted amplitude, omega^2 = K / M with K = (2 pi f_1)^2 m_total L / 2 and
+    M = int (m + Ca(A sin / D) rho A_o) sin^2 ds (quad on the continuous string)."""
+    from vivjax.physics.builtin_tables import excitation_table
+    from vivjax.physics.coefficients import CoefficientTable
+    from vivjax.physics.lift import ResponseLift
+
+    out, fatigue, _ = string
+    table = CoefficientTable(
+        ("reynolds", "amplitude_ratio"), ([1e4], [0.0, 1.0]), [[1.0, 2.0]], "test", "ca"
+    )
+    # Ca tables with response axes come with the response lift model (docs/lift_models.md)
+    lift = ResponseLift(
+        excitation=excitation_table("synthetic"),
+        filter_cycles=jnp.asarray(5.0),
+        blend_amplitude=jnp.asarray(0.05),
+        initial_phase=jnp.zeros(out.model.n_segments),
+    )
+    model = eqx.tree_at(
+        lambda m: (m.hydrodynamics.added_mass_normal, m.lift_model), out.model, (table, lift)
+    )
+    pred = predict_viv(model, out.solution.position, fatigue=fatigue)
+    assert pred.settings["ca_iterations"] == 10
+    assert pred.frequency_rest[0] == pytest.approx(F1, rel=1e-3)
+    ad = pred.response["amplitude"][0] / D
+    area = math.pi * D**2 / 4
+
+    def mass(s):
+        a = min(ad * math.sin(math.pi * s / L), 1.0)
+        ca = 1.0 + 3 * a**2 - 2 * a**3
+        return (M_TOTAL - RHO * area + ca * RHO * area) * math.sin(math.pi * s / L) ** 2
+
+    stiffness = (2 * math.pi * F1) ** 2 * M_TOTAL * L / 2
+    omega = math.sqrt(stiffness / quad(mass, 0, L, epsrel=1e-12)[0])
+    assert pred.response["omega"][0] < 2 * math.pi * pred.frequency_rest[0]
+    assert pred.response["omega"][0] == pytest.approx(omega, rel=2e-3)

@@ -21,7 +21,7 @@ import numpy as np
 
 from vivjax._precision import require_x64
 from vivjax.physics.builtin_tables import excitation_table
-from vivjax.physics.coefficients import CoefficientTable
+from vivjax.physics.coefficients import AbstractCoefficient, CoefficientTable
 from vivjax.physics.hydrodynamics import flow_inclination, normal_part, segment_flow
 from vivjax.physics.waves import NoWaves
 from vivjax.post.fatigue_config import FatigueConfig
@@ -94,6 +94,34 @@ def _segment_flow(model, r):
         np.asarray(extras0["wet"]),
         np.asarray(extras0["added_mass_normal"]),
     )
+
+
+class _AtRest(AbstractCoefficient):
+    """A Ca table with response axes evaluated at rest (A/D = 0, f_hat = St) where the
+    caller passes no response: what the response lift model gives at rest, for
+    :func:`vivjax.solve_modes`, which takes the lift model out."""
+
+    table: AbstractCoefficient
+    strouhal: AbstractCoefficient
+
+    def __call__(self, reynolds, *, amplitude_ratio=None, frequency_ratio=None, **axes):
+        if frequency_ratio is None:
+            frequency_ratio = self.strouhal(reynolds, **axes)
+        if amplitude_ratio is None:
+            amplitude_ratio = jnp.zeros_like(frequency_ratio)
+        return self.table(
+            reynolds, amplitude_ratio=amplitude_ratio, frequency_ratio=frequency_ratio, **axes
+        )
+
+
+def _modes_model(model):
+    """The model for :func:`vivjax.solve_modes`: a Ca table with response axes at rest."""
+    hyd = model.hydrodynamics
+    axes = getattr(hyd.added_mass_normal, "axes", ())
+    if "amplitude_ratio" not in axes and "frequency_ratio" not in axes:
+        return model
+    at_rest = _AtRest(hyd.added_mass_normal, hyd.strouhal)
+    return eqx.tree_at(lambda m: m.hydrodynamics.added_mass_normal, model, at_rest)
 
 
 @dataclass
@@ -172,7 +200,7 @@ def build_problem(
     u, e, incl, wet, ca0 = _segment_flow(model, r)
     if modes is None:
         f_cap = band[1] * u.max() / d.min() if u.max() > 0 and np.isfinite(band[1]) else 0.0
-        modes = solve_modes(model, r, count=3 * model.n_nodes) if f_cap > 0 else None
+        modes = solve_modes(_modes_model(model), r, count=3 * model.n_nodes) if f_cap > 0 else None
     l0 = np.asarray(sec.length)
     mass = (
         np.asarray(sec.mass_per_length) + float(model.fluid.density) * np.asarray(sec.inner_area)
