@@ -113,7 +113,12 @@ def _parser() -> argparse.ArgumentParser:
     vv.add_argument("config", help="TOML or YAML model config")
     vv.add_argument("--fatigue", help="fatigue config of vivjax post (TOML or YAML)")
     vv.add_argument("-o", "--output", help="prediction file (default: CONFIG stem + .viv.h5)")
-    vv.add_argument("--competition", choices=("dominant", "time_sharing"), default="dominant")
+    vv.add_argument(
+        "--competition",
+        choices=("dominant", "time_sharing"),
+        default="dominant",
+        help="mode competition rule (default dominant; docs/viv.md)",
+    )
     vv.add_argument("--damping-ratio", type=float, help="modal structural damping ratio")
 
     sw = add["sweep"]
