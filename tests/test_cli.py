@@ -68,7 +68,8 @@ def test_help_and_version_do_not_import_jax():
     assert out == ["False", "False"]
     rc, stdout, _ = vivjax("--version")
     assert rc == 0 and stdout.startswith("vivjax ")
-    for verb in ("run", "statics", "modes", "check", "plot", "post", "sweep", "calibrate", "synth"):
+    verbs = ("run", "statics", "modes", "check", "plot", "post", "viv", "sweep", "calibrate")
+    for verb in (*verbs, "synth"):
         rc, stdout, _ = vivjax(verb, "--help")
         assert rc == 0 and "usage: vivjax" in stdout, verb
 

@@ -223,7 +223,7 @@ def viv_from_args(args) -> int:
     from vivjax import pipeline
     from vivjax.commands import _config
     from vivjax.io.build import input_files
-    from vivjax.io.files import OutputLock, check_output
+    from vivjax.io.files import claim_output
     from vivjax.post.fatigue_config import load_fatigue_config
     from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
 
@@ -239,8 +239,7 @@ def viv_from_args(args) -> int:
     stem = Path(config_path).stem
     out = Path(args.output) if args.output else Path(stem + ".viv.h5")
     inputs = [config.source, *input_files(config), args.fatigue]
-    out = check_output(out, inputs)
-    with OutputLock(out):
+    with claim_output(out, inputs) as out:
         outcome = pipeline.run_statics(config)
         pred = predict_viv(
             outcome.model,
