@@ -10,7 +10,7 @@ Modules, each importing only those before it (no cycles, no imports inside funct
 - :mod:`~vivjax.calibration.config`: the calibration config (schema, rules, loading);
 - :mod:`~vivjax.calibration.problem`: records to batches, the loss and its gradient;
 - :mod:`~vivjax.calibration.optimise`: the optax fit and its checkpoints;
-- :mod:`~vivjax.calibration.covariance`: the Gauss-Newton covariance;
+- :mod:`~vivjax.calibration.covariance`: the Gauss-Newton covariance and identification;
 - :mod:`~vivjax.calibration.output`: fitted tables, simulated observations, plots;
 - :mod:`~vivjax.calibration.synth`: synthetic records (the synth config);
 - :mod:`~vivjax.calibration.prediction`: predictions from fitted tables (the free
@@ -45,6 +45,9 @@ _PUBLIC: dict[str, str] = {
     "FitResult": "vivjax.calibration.optimise",
     "fit": "vivjax.calibration.optimise",
     "gauss_newton_covariance": "vivjax.calibration.covariance",
+    "gauss_newton_uncertainty": "vivjax.calibration.covariance",
+    "fit_uncertainty": "vivjax.calibration.covariance",
+    "Uncertainty": "vivjax.calibration.covariance",
     "fitted_tables": "vivjax.calibration.output",
     "plot_fit": "vivjax.calibration.output",
     "plots_folder": "vivjax.calibration.output",
@@ -111,7 +114,12 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
         load_calibration_config,
         parse_calibration_config,
     )
-    from vivjax.calibration.covariance import gauss_newton_covariance  # noqa: F401
+    from vivjax.calibration.covariance import (  # noqa: F401
+        Uncertainty,
+        fit_uncertainty,
+        gauss_newton_covariance,
+        gauss_newton_uncertainty,
+    )
     from vivjax.calibration.optimise import FitInterrupted, FitResult, fit  # noqa: F401
     from vivjax.calibration.output import plot_fit, write_fit  # noqa: F401
     from vivjax.calibration.problem import (  # noqa: F401

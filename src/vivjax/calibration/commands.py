@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from vivjax.calibration.config import CalibrationConfigError, load_calibration_config
-from vivjax.calibration.covariance import gauss_newton_covariance
+from vivjax.calibration.covariance import fit_uncertainty, per_key
 from vivjax.calibration.optimise import FitInterrupted, fit
 from vivjax.calibration.output import plot_fit, plots_folder, write_fit
 from vivjax.calibration.problem import build_problem
@@ -43,6 +43,15 @@ def _report(err: Exception) -> None:
     """Every line of an error, each as ``vivjax: <line>`` on stderr."""
     for line in str(err).splitlines():
         print(f"vivjax: {line}", file=sys.stderr)
+
+
+def _shown(value: float, sd: float, uncertainty, identified: bool) -> str:
+    """``value +- sd``, or ``value (no degrees of freedom)`` / ``value (not identified)``."""
+    if uncertainty is not None and uncertainty.degrees_of_freedom <= 0:
+        return f"{value:.4g} (no degrees of freedom)"
+    if not identified:
+        return f"{value:.4g} (not identified)"
+    return f"{value:.4g} +- {sd:.2g}"
 
 
 def _folder_problem(what: str, path: Path) -> list[str]:
@@ -149,11 +158,12 @@ def _calibrate(
         )
         return 130
     status = 1 if result.failed or not np.isfinite(result.loss_history[-1]) else 0
+    uncertainty = None
     if covariance and status == 0:
-        result.covariance, result.residual_variance = gauss_newton_covariance(
-            problem, result.values
-        )
-    write_fit(output, problem, result)
+        uncertainty = fit_uncertainty(problem, result.values)
+        result.covariance = per_key(problem, uncertainty.covariance, 0.0)
+        result.residual_variance = uncertainty.residual_variance
+    write_fit(output, problem, result, uncertainty)
     folder = plots_folder(cfg, output, plots)
     if folder is not None:
         plot_fit(folder, problem, result)
@@ -161,13 +171,20 @@ def _calibrate(
         _report(RuntimeError(result.message))
     h = result.loss_history
     print(f"{result.message.splitlines()[0]}; loss {h[0]:.4e} -> {h[-1]:.4e}")
+    if uncertainty is not None:
+        for line in uncertainty.warnings:
+            print(f"vivjax: warning: {line}", file=sys.stderr)
+        identified = per_key(problem, uncertainty.identified, True)
     for key, values in result.values.items():
         sd = (
             np.sqrt(np.diag(result.covariance[key]))
             if result.covariance
             else np.full(values.size, np.nan)
         )
-        shown = ", ".join(f"{v:.4g} +- {s:.2g}" for v, s in zip(values, sd, strict=True))
+        shown = ", ".join(
+            _shown(v, s, uncertainty, identified[key][i] if uncertainty else True)
+            for i, (v, s) in enumerate(zip(values, sd, strict=True))
+        )
         print(f"  {key}: {shown}")
     print(f"wrote {output}" + (f" and plots in {folder}" if folder is not None else ""))
     return status

@@ -8,7 +8,7 @@ folder as given; else ``[calibration.output] plots``, a relative one against the
 the fitted-table file; else ``<output stem>_plots`` next to that file.
 
 Imports :mod:`vivjax.io.tables`, :mod:`vivjax.physics.coefficients` and, of the calibration
-package, parameters, setups, losses, config, problem and optimise.
+package, parameters, setups, losses, config, problem, optimise and covariance.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from vivjax.calibration.config import CalibrationConfig
+from vivjax.calibration.covariance import Uncertainty, per_key
 from vivjax.calibration.losses import (
     FlexibleRunData,
     flexible_statistics,
@@ -91,16 +92,29 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
     return out
 
 
-def write_fit(path: str | os.PathLike, problem: CalibrationProblem, result: FitResult) -> None:
+def write_fit(
+    path: str | os.PathLike,
+    problem: CalibrationProblem,
+    result: FitResult,
+    uncertainty: Uncertainty | None = None,
+) -> None:
     """Write the fitted tables (``save_tables`` format, loadable by ``[hydrodynamics]``;
     the excitation table in group ``lift``, loadable by ``lift_model.excitation``),
     ``/<group>/covariance`` (n, n) per table, and ``/fit`` with ``loss_history`` and
     the attributes ``iterations``, ``converged``, ``message``, ``method``,
-    ``residual_variance``, ``config`` (the config text). Written atomically."""
+    ``residual_variance``, ``config`` (the config text). With an ``uncertainty``
+    (:func:`~vivjax.calibration.covariance.fit_uncertainty`) also ``/<group>/identified``
+    (n,) per table (1: identified or fixed, 0: not identified; a lift constant: the
+    attribute ``identified``), ``/fit/singular_values`` and the attributes
+    ``degrees_of_freedom``, ``n_data``, ``singular_value_rtol`` and ``warnings`` (one
+    line each, empty when none). Written atomically."""
     path = Path(path)
     tmp = path.with_name(f".{path.stem}.{uuid.uuid4().hex[:8]}.tmp.h5")
     try:
         save_tables(tmp, fitted_tables(problem, result.values))
+        identified = (
+            per_key(problem, uncertainty.identified, True) if uncertainty is not None else None
+        )
         with h5py.File(tmp, "a") as f:
             for spec in problem.parameters.table_specs:
                 key = spec.key
@@ -108,6 +122,14 @@ def write_fit(path: str | os.PathLike, problem: CalibrationProblem, result: FitR
                     ds = f[_group(key)].create_dataset("covariance", data=result.covariance[key])
                     ds.attrs["units"] = "1"
                     ds.attrs["long_name"] = f"Gauss-Newton covariance of the {key} values"
+                if identified is not None:
+                    ds = f[_group(key)].create_dataset(
+                        "identified", data=identified[key].astype(np.int8)
+                    )
+                    ds.attrs["units"] = "1"
+                    ds.attrs["long_name"] = (
+                        f"1 where the {key} value is identified by the data or fixed, else 0"
+                    )
             g = f.create_group("fit")
             lift_keys = [k for k in problem.parameters.keys if k in LIFT_CONSTANT_KEYS]
             if lift_keys:
@@ -120,6 +142,8 @@ def write_fit(path: str | os.PathLike, problem: CalibrationProblem, result: FitR
                     )
                     if result.covariance is not None:
                         ds.attrs["variance"] = float(result.covariance[key][0, 0])
+                    if identified is not None:
+                        ds.attrs["identified"] = int(identified[key][0])
             ds = g.create_dataset("loss_history", data=result.loss_history)
             ds.attrs["units"] = "1"
             ds.attrs["long_name"] = "loss at each iteration (the last: at the fitted values)"
@@ -130,6 +154,14 @@ def write_fit(path: str | os.PathLike, problem: CalibrationProblem, result: FitR
             g.attrs["terms"] = ", ".join(problem.config.terms)
             if result.residual_variance is not None:
                 g.attrs["residual_variance"] = result.residual_variance
+            if uncertainty is not None:
+                ds = g.create_dataset("singular_values", data=uncertainty.singular_values)
+                ds.attrs["units"] = "1"
+                ds.attrs["long_name"] = "singular values of the column-scaled Jacobian"
+                g.attrs["degrees_of_freedom"] = uncertainty.degrees_of_freedom
+                g.attrs["n_data"] = uncertainty.n_data
+                g.attrs["singular_value_rtol"] = uncertainty.rtol
+                g.attrs["warnings"] = "\n".join(uncertainty.warnings)
             g.attrs["config"] = problem.config.text
         os.replace(tmp, path)
     except BaseException:
