@@ -448,7 +448,7 @@ def snapshot(folder: Path) -> dict:
     return {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
 
 
-def test_calibrate_command_writes_loadable_tables(tmp_path):
+def test_calibrate_command_writes_loadable_tables(tmp_path, capsys):
     here = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
     text = (here / "calibrate_forced.toml").read_text()
     assert 'plots = "plots_forced"' in text  # relative: next to the fitted tables
@@ -466,6 +466,14 @@ def test_calibrate_command_writes_loadable_tables(tmp_path):
         assert f["fit/loss_history"].shape == (6,)
         assert f["drag_normal/covariance"].shape == (1, 1)
         assert f["added_mass_normal/covariance"][0, 0] > 0
+        assert f["drag_normal/identified"][()].tolist() == [1]
+        assert f["fit"].attrs["degrees_of_freedom"] == f["fit"].attrs["n_data"] - 2 > 0
+        assert f["fit"].attrs["warnings"] == ""
+        assert f["fit/singular_values"].shape == (2,)
+        sd = float(np.sqrt(f["drag_normal/covariance"][0, 0]))
+    printed, err = capsys.readouterr()
+    assert "warning" not in err
+    assert f"  drag_normal: {table.values[0]:.4g} +- {sd:.2g}" in printed.splitlines()
     written = sorted(p.name for p in (tmp_path / "out" / "plots_forced").iterdir())
     assert written == [
         "loss_history.png",

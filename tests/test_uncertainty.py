@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from vivjax.calibration import commands
 from vivjax.calibration.covariance import gauss_newton_uncertainty
 
 N = 12
@@ -111,3 +112,22 @@ def test_residuals_without_data_do_not_count_as_degrees_of_freedom():
 def test_names_must_match_the_columns():
     with pytest.raises(ValueError, match="1 names for 2 Jacobian columns"):
         gauss_newton_uncertainty(np.zeros(3), np.ones((3, 2)), 3, ["a"])
+
+
+def test_command_line_shows_why_an_entry_has_no_error_bar():
+    """The ``vivjax calibrate`` line per entry: +- sd, or the reason there is none."""
+    x, r, J = line_fit([lambda x: x, np.ones_like, np.ones_like])
+    u = gauss_newton_uncertainty(r, J, N, ["a", "CD[2]", "CD[3]"])
+    sd = np.sqrt(u.covariance[0, 0])
+    assert commands._shown(0.7, sd, u, True) == f"0.7 +- {sd:.2g}"
+    assert commands._shown(1.25, np.nan, u, False) == "1.25 (not identified)"
+    none = gauss_newton_uncertainty(np.zeros(2), -np.eye(2), 2, ["a", "b"])
+    assert commands._shown(0.7, np.nan, none, True) == "0.7 (no degrees of freedom)"
+    assert commands._shown(0.7, np.nan, None, True) == "0.7 +- nan"  # --no-covariance
+
+
+def test_non_finite_jacobian_gives_no_error_bars():
+    J = np.array([[1.0, np.nan], [0.0, 1.0], [1.0, 1.0]])
+    u = gauss_newton_uncertainty(np.zeros(3), J, 3, ["a", "b"])
+    assert np.isnan(u.covariance).all() and not u.identified.any()
+    assert u.warnings == ("the residuals or their Jacobian are not finite: no error bars",)

@@ -9,10 +9,11 @@ that carry data, :func:`gauss_newton_uncertainty` gives
 - the singular values of the column-scaled Jacobian ``J D^-1``, ``D = diag(|J_j|)``,
   over the nonzero columns, so they do not depend on the entries' units;
 - ``identified`` per free entry: a direction whose singular value is below
-  ``rtol s_max``, ``rtol = sqrt(eps) max(n, p)``, is not determined by the data; an entry
-  whose unit vector has a component of norm at least 0.01 in the span of those directions,
-  or whose Jacobian column is zero, is not identified; each such direction v is written
-  as the combination ``D^-1 v`` normalised, e.g. ``0.71 CD[2] - 0.71 CD[3]``;
+  ``rtol s_max``, ``rtol = sqrt(eps) max(m, p)`` (m the length of r), is not determined
+  by the data; an entry whose unit vector has a component of norm at least 0.01 in the
+  span of those directions, or whose Jacobian column is zero, is not identified; each
+  such direction v is written as the combination ``D^-1 v`` normalised, e.g.
+  ``0.71 CD[2] - 0.71 CD[3]``;
 - the covariance ``s^2 (J^T J)^+`` over the identified directions, with NaN in the rows
   and columns of entries that are not identified (for an identified entry it is the
   variance of an estimable function, the same for every generalised inverse).
@@ -102,6 +103,12 @@ def gauss_newton_uncertainty(residuals, jacobian, n_data: int, names) -> Uncerta
     if len(names) != p:
         raise ValueError(f"{len(names)} names for {p} Jacobian columns")
     dof = int(n_data) - p
+    if not (np.isfinite(r).all() and np.isfinite(J).all()):
+        return Uncertainty(
+            names, np.full((p, p), np.nan), float("nan"), int(n_data), dof,
+            np.full(p, np.nan), float("nan"), np.zeros(p, bool), (),
+            ("the residuals or their Jacobian are not finite: no error bars",),
+        )  # fmt: skip
     s2 = float(np.sum(r**2) / dof) if dof > 0 else float("nan")
     norms = np.linalg.norm(J, axis=0)
     live = np.flatnonzero(norms > 0)  # zero columns: no residual depends on the entry
@@ -151,11 +158,16 @@ def gauss_newton_uncertainty(residuals, jacobian, n_data: int, names) -> Uncerta
 
 
 def _entry_names(params) -> list[str]:
-    """``key[i]`` per free entry (i its index in the table), ``key`` for a one-entry key."""
+    """``key[i, j]`` per free entry (its grid index: Reynolds, then the further axes),
+    ``key`` for a one-entry key."""
     names = []
     for spec in params.specs:
         for i in np.flatnonzero(spec.free):
-            names.append(spec.key if spec.size == 1 else f"{spec.key}[{i}]")
+            if spec.size == 1:
+                names.append(spec.key)
+            else:
+                index = ", ".join(str(int(k)) for k in np.unravel_index(i, spec.shape))
+                names.append(f"{spec.key}[{index}]")
     return names
 
 
