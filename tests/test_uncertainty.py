@@ -1,10 +1,12 @@
 """The Gauss-Newton uncertainty against the closed forms of linear least squares."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from vivjax.calibration import commands
-from vivjax.calibration.covariance import gauss_newton_uncertainty
+from vivjax.calibration import build_problem, commands, load_calibration_config
+from vivjax.calibration.covariance import _entry_names, gauss_newton_uncertainty, per_key
 
 N = 12
 SIGMA = 0.05
@@ -131,3 +133,22 @@ def test_non_finite_jacobian_gives_no_error_bars():
     u = gauss_newton_uncertainty(np.zeros(3), J, 3, ["a", "b"])
     assert np.isnan(u.covariance).all() and not u.identified.any()
     assert u.warnings == ("the residuals or their Jacobian are not finite: no error bars",)
+
+
+def test_shipped_rough_table_has_no_degrees_of_freedom():
+    """calibrate_fixed_rough.toml: 12 x 3 CD(Re, k/D) entries from 36 mean drags."""
+    here = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
+    problem = build_problem(load_calibration_config(here / "calibrate_fixed_rough.toml"))
+    names = _entry_names(problem.parameters)
+    assert names[:4] == ["drag_normal[0, 0]", "drag_normal[0, 1]", "drag_normal[0, 2]",
+                         "drag_normal[1, 0]"]  # fmt: skip
+    p = len(names)
+    u = gauss_newton_uncertainty(np.zeros(p), np.eye(p), problem.n_residuals, names)
+    assert u.warnings == (
+        "the error bars are not defined: 36 residuals for 36 values (0 degrees of freedom)",
+    )
+    # per key, the free entries in table order: the name's grid index is the entry's place
+    cov = per_key(problem, np.diag(np.arange(p, dtype=float)), 0.0)["drag_normal"]
+    shape = problem.parameters.specs[0].shape
+    assert shape == (12, 3)
+    assert np.diag(cov).reshape(shape)[11, 2] == names.index("drag_normal[11, 2]")
