@@ -104,11 +104,12 @@ def test_as_many_values_as_residuals_has_no_error_bars():
 
 
 def test_residuals_without_data_do_not_count_as_degrees_of_freedom():
-    """A penalty row adds a residual but no datum: dof = n_data - p."""
+    """A padding row adds a residual but no datum: dof = n_data - p."""
     x, r, J = line_fit([lambda x: x, np.ones_like])
     u = gauss_newton_uncertainty(np.append(r, 0.0), np.vstack([J, [0.0, 0.0]]), N, ["a", "b"])
     assert u.degrees_of_freedom == N - 2
     assert u.residual_variance == pytest.approx(r @ r / (N - 2), rel=1e-12)
+    assert u.rtol == np.sqrt(np.finfo(float).eps) * N  # padding rows do not loosen it
 
 
 def test_names_must_match_the_columns():

@@ -9,7 +9,7 @@ that carry data, :func:`gauss_newton_uncertainty` gives
 - the singular values of the column-scaled Jacobian ``J D^-1``, ``D = diag(|J_j|)``,
   over the nonzero columns, so they do not depend on the entries' units;
 - ``identified`` per free entry: a direction whose singular value is below
-  ``rtol s_max``, ``rtol = sqrt(eps) max(m, p)`` (m the length of r), is not determined
+  ``rtol s_max``, ``rtol = sqrt(eps) max(n, p)``, is not determined
   by the data; an entry whose unit vector has a component of norm at least 0.01 in the
   span of those directions, or whose Jacobian column is zero, is not identified; each
   such direction v is written as the combination ``D^-1 v`` normalised, e.g.
@@ -115,7 +115,7 @@ def gauss_newton_uncertainty(residuals, jacobian, n_data: int, names) -> Uncerta
     Js = J[:, live] / norms[live]
     _, sv, vt = np.linalg.svd(Js, full_matrices=True)
     sv = np.concatenate([sv, np.zeros(live.size - sv.size)])  # more values than residuals
-    rtol = float(np.sqrt(np.finfo(float).eps) * max(J.shape[0], p))
+    rtol = float(np.sqrt(np.finfo(float).eps) * max(int(n_data), p, 1))
     s_max = float(sv[0]) if sv.size else 0.0
     null = sv <= rtol * s_max
     good = ~null
