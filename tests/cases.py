@@ -162,3 +162,16 @@ motion = { amplitude = [1.0, 0.5, 0.0], period = 3.0 }
 drag_normal = 1.1
 added_mass_normal = 0.9
 """
+
+
+#: a short Verlet run appended to a case: 0.4 s in chunks of 2 outputs, a point load on node 3
+SHORT = """
+[simulation]
+solver = "verlet"
+duration = 0.4
+output_interval = 0.1
+chunk_outputs = 2
+[[riser.point_loads]]
+node = 3
+force = [0.0, 20.0, 5.0]
+"""

@@ -14,7 +14,7 @@ import pytest
 
 from vivjax.cli import main
 
-from cases import tensioned_beam
+from cases import SHORT, tensioned_beam
 
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
 
@@ -42,18 +42,6 @@ def beam(tmp_path, extra="", name="beam.toml", current=None):
     cfg = tmp_path / name
     cfg.write_text(text)
     return cfg
-
-
-SHORT = """
-[simulation]
-solver = "verlet"
-duration = 0.4
-output_interval = 0.1
-chunk_outputs = 2
-[[riser.point_loads]]
-node = 3
-force = [0.0, 20.0, 5.0]
-"""
 
 
 def test_help_and_version_do_not_import_jax():

@@ -19,21 +19,10 @@ import pytest
 
 from vivjax.cli import main
 
-from cases import tensioned_beam
+from cases import SHORT, tensioned_beam
 
 ROOT = Path(__file__).resolve().parents[1]
 RIGID = ROOT / "calibration" / "rigid_cylinder"
-
-SHORT = """
-[simulation]
-solver = "verlet"
-duration = 0.4
-output_interval = 0.1
-chunk_outputs = 2
-[[riser.point_loads]]
-node = 3
-force = [0.0, 20.0, 5.0]
-"""
 
 #: the sweep tests' model: a tensioned 4-segment pipe in a cross current, drag from cd.csv
 SWEEP_BASE = """
