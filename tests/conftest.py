@@ -16,6 +16,14 @@ compiled programs can take longer on a loaded machine, and the interrupt then la
 JAX's garbage-collection callback (a ``PytestUnraisableExceptionWarning`` ending in
 ``KeyboardInterrupt``). Each worker therefore collects before it reports finished and
 freezes what survives, so the collections after the report have nothing to traverse.
+
+Every compiled XLA:CPU program holds about two hundred memory mappings (its kernels' code
+and data), and Linux refuses a process more than ``vm.max_map_count`` (65 530 by default):
+past it, the JIT's next allocation fails inside XLA and the worker dies of a segmentation
+fault. A worker of the full suite compiles several hundred programs, most of them held by
+module-level ``jax.jit`` caches, so once its mappings pass :data:`_MAPPINGS_LIMIT` the next
+test starts from empty in-memory caches (``jax.clear_caches``); the persistent cache still
+serves what was compiled.
 """
 
 import gc
@@ -24,12 +32,15 @@ import shutil
 import tempfile
 
 import jax
+import pytest
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_dtype_promotion", "strict")
 
 _CACHE_ENV = "VIVJAX_TEST_CACHE_DIR"
 _OWN_CACHE: list[str] = []  # the folder this process made (and removes at the end)
+_MAPPINGS_LIMIT = 30_000  # well below vm.max_map_count (65 530), above any one test's needs
+_MAPS = "/proc/self/maps"
 
 
 def pytest_configure(config):
@@ -57,6 +68,20 @@ def pytest_collection_modifyitems(config, items):
     fast = [item for item in items if "slow" not in item.keywords]
     slow = [item for item in items if "slow" in item.keywords]
     items[:] = fast + slow
+
+
+def _mappings() -> int:
+    with open(_MAPS, "rb") as maps:
+        return maps.read().count(b"\n")
+
+
+@pytest.fixture(autouse=True)
+def _release_compiled_programs():
+    """Empty JAX's in-memory caches before a test when the process holds too many mappings."""
+    if os.path.exists(_MAPS) and _mappings() > _MAPPINGS_LIMIT:
+        jax.clear_caches()
+        gc.collect()
+    yield
 
 
 def pytest_sessionfinish(session):
