@@ -1,7 +1,8 @@
 """Test configuration: float64 everywhere, strict dtype promotion, the slow tests last.
 
-Tests marked ``slow`` (long fits, finite-difference gradients through long runs) run after
-all the others; ``-m "not slow"`` is the fast tier for everyday work. A selected test is
+Tests marked ``slow`` (those that take more than about 10 s on one core: fits, gradients
+against finite differences, Dask clusters, subprocesses, CLI runs) run after all the
+others; ``-m "not slow"`` is the fast tier for everyday work. A selected test is
 never skipped for time.
 
 The README's command runs the tests in two processes (pytest-xdist, ``-n 2``). They share

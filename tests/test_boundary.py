@@ -123,6 +123,7 @@ def test_uniform_current_with_ramp():
     np.testing.assert_allclose(np.asarray(batch[1]), 2.0 * np.asarray(batch[0]), rtol=1e-15)
 
 
+@pytest.mark.slow
 def test_clamped_top_mirrors_clamped_bottom():
     """A cantilever clamped at its top end (the riser arriving along -direction) bends
     exactly as one clamped at the bottom."""

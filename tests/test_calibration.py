@@ -156,6 +156,7 @@ def test_batched_loss_is_sum_of_run_losses(forced):
     assert total == pytest.approx(sum(parts), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_kinematic_shortcut_equals_solver(forced):
     tmp, problem = forced
     cfg = dataclasses.replace(problem.config, kinematic="never", rtol=1e-10, atol=1e-12)
@@ -179,6 +180,7 @@ def test_resumed_fit_equals_uninterrupted(forced, tmp_path):
     np.testing.assert_array_equal(resumed.loss_history, whole.loss_history)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method, total, stop_at", [("adam", 12, 5), ("levenberg_marquardt", 8, 3)])
 def test_fit_stopped_on_request_resumes_to_the_uninterrupted_fit(
     forced, tmp_path, method, total, stop_at
@@ -211,6 +213,7 @@ def least_squares(problem, **changes):
     return dataclasses.replace(problem, config=cfg)
 
 
+@pytest.mark.slow
 def test_levenberg_marquardt_reaches_the_least_squares_minimum(forced):
     """Levenberg-Marquardt converges in a few iterations to the minimum that L-BFGS reaches
     in many; its accepted losses never increase (a trust-region method)."""
@@ -313,6 +316,7 @@ def test_residuals_square_to_the_loss_with_the_smoothness_penalty(fixed):
     assert float(jnp.sum(r**2)) == pytest.approx(float(loss), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_plain_h5py_record_fits_the_same(tmp_path):
     rng = np.random.default_rng(3)
     dnv = builtin_table("drag_normal", "dnv_smooth")
@@ -380,6 +384,7 @@ def viv(tmp_path_factory):
     return tmp, problem_from(tmp, "viv", synth, VIV_BODY)
 
 
+@pytest.mark.slow
 def test_statistics_gradients_match_finite_differences(viv):
     _, problem = viv
     assert not problem.batches[0].settings.kinematic
@@ -448,6 +453,7 @@ def snapshot(folder: Path) -> dict:
     return {p: p.stat().st_mtime_ns for p in folder.rglob("*") if p.is_file()}
 
 
+@pytest.mark.slow
 def test_calibrate_command_writes_loadable_tables(tmp_path, capsys):
     here = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
     text = (here / "calibrate_forced.toml").read_text()
@@ -626,6 +632,7 @@ def test_default_step_budget_follows_the_model(viv):
     assert batch.settings.max_steps == default_max_steps(model, span)
 
 
+@pytest.mark.slow
 def test_exhausted_step_budget_stops_the_fit_naming_the_run(viv):
     _, problem = viv
     short = build_problem(dataclasses.replace(problem.config, max_steps=20))
@@ -660,6 +667,7 @@ def test_calibration_imports_are_top_level_and_acyclic():
     assert set(order) == set(MODULES)
 
 
+@pytest.mark.slow
 def test_each_calibration_module_imports_first_in_a_fresh_interpreter():
     procs = {
         name: subprocess.Popen(

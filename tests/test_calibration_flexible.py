@@ -140,6 +140,7 @@ def test_measured_response_is_dominated_by_the_expected_mode(twin):
     assert note["modal_amplitude"][1] < 0.1 * note["modal_amplitude"].max()
 
 
+@pytest.mark.slow
 def test_fit_plots_show_the_rms_profile_at_the_fitted_values(twin, tmp_path):
     """At the true CL the simulated RMS accelerations along the riser are the measured
     ones (2 % noise, another solver tolerance); 30 % below it they are lower on average.

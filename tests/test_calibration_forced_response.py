@@ -140,6 +140,7 @@ def _forced(model, a, omega):
     )
 
 
+@pytest.mark.slow
 def test_placed_excitation_sets_the_lift_force():
     """At a grid point, the observed cross-flow force at zero acceleration (y = 0) is the
     excitation alone (CD = CL = 0): F = (1 - w) q Ce v_y / sqrt(V^2 + (delta omega_St D)^2),
@@ -170,6 +171,7 @@ def test_placed_excitation_sets_the_lift_force():
             assert float(force[1]) == pytest.approx(expected, rel=1e-9), (a_d, f_hat)
 
 
+@pytest.mark.slow
 def test_excitation_gradient_matches_finite_differences():
     """d/d(theta) of sum_k (F_y(state_k) - target_k)^2 over off-grid (A/D, f_hat) states at
     several phases, with Ce (identity transform) and Ca (log transform) both free."""

@@ -181,6 +181,7 @@ def test_one_writer_per_output(tmp_path):
         pass
 
 
+@pytest.mark.slow
 def test_default_names_progress_lines_and_coordinates(tmp_path):
     """Each verb its own default file; plain progress lines in a log; every result group
     carries its coordinates (time, arc length, component x y z)."""
@@ -227,6 +228,7 @@ def _table_config(tmp_path, cd):
     return beam(tmp_path, extra + "\n[hydrodynamics]\ndrag_normal = 'cd.csv'\n", current=0.5)
 
 
+@pytest.mark.slow
 def test_resume_refuses_changed_inputs(tmp_path, capsys):
     from vivjax import pipeline
     from vivjax.io.config import load_config

@@ -4,6 +4,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from vivjax.physics.dynamics import mechanical_energy
 from vivjax.post.quantities import batched_dynamic_results
@@ -38,6 +39,7 @@ condition = "pinned"
     )
 
 
+@pytest.mark.slow
 def test_slack_then_taut():
     text = slack_chain()
     _, model, _ = model_from(text)

@@ -41,6 +41,7 @@ added_mass_normal = 1.0
 """
 
 
+@pytest.mark.slow
 def test_weightless_riser_stays_at_rest():
     text = weightless_riser()
     _, model, _ = model_from(text)

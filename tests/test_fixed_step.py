@@ -54,6 +54,7 @@ def _steps(model, y0, solver):
     return OUTPUT / k, k
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["verlet", "imex"])
 def test_same_trajectory_as_the_diffrax_loop(riser, riser_no_wake, solver):
     model, y0 = riser if solver == "verlet" else riser_no_wake

@@ -119,6 +119,7 @@ def steel():
     return model, y0, ts, ref
 
 
+@pytest.mark.slow
 def test_stable_and_accurate_far_above_the_verlet_limit(steel):
     model, y0, ts, ref = steel
     limit = float(stable_time_step(model)) / 0.9  # Verlet: 2 / omega_max

@@ -99,6 +99,7 @@ def test_static_and_modes_file(tmp_path):
         assert top[0] == pytest.approx(1000.0, rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["dopri5", "imex"])
 def test_interrupted_run_resumes_to_the_same_file(tmp_path, monkeypatch, solver):
     """Also for a constant-step solver whose default step depends on the state: the

@@ -279,6 +279,7 @@ def test_calibration_killed_again_and_again_resumes_to_the_uninterrupted_fit(tmp
     assert_same_file(tmp_path / "whole.h5", out)
 
 
+@pytest.mark.slow
 def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     """A torn (truncated) chunk file, a chunk whose arrays no longer match their checksum
     and a stray temporary file: resume keeps the chunks before the first damaged one, runs
@@ -352,6 +353,7 @@ def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkey
     assert not (tmp_path / "failed.h5.partial.d").exists()
 
 
+@pytest.mark.slow
 def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, capsys):
     """A table file named by the base config that changed since the sweep started is
     refused on resume (exit 2, the file named), as is a truncated header; a truncated

@@ -50,6 +50,7 @@ def test_stiffness_symmetric_without_current(beam_modes):
     assert modes.asymmetry < 1e-8
 
 
+@pytest.mark.slow
 def test_hanging_chain():
     """A chain hanging from a pin, free lower end, in air: omega_n = (j_0,n / 2) sqrt(g / L)
     (docs/references.md#hanging-chain-frequencies: L = 10 m gives 0.18954, 0.43508, 0.68207 Hz)."""

@@ -83,6 +83,7 @@ def test_two_frequency_motion_gives_rms_equivalents():
     assert err_a < TOL and err_f < TOL
 
 
+@pytest.mark.slow
 def test_at_rest_and_derivatives_finite():
     s = jnp.zeros((3, N_ESTIMATOR_STATES))
     d = jnp.full(3, D)

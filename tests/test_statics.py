@@ -74,6 +74,7 @@ def test_elastic_catenary_converges(irvine_solution):
 ELASTICA = {1.0: (0.30172, 0.05643), 2.0: (0.49346, 0.16064), 5.0: (0.71379, 0.38763)}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alpha", sorted(ELASTICA))
 def test_large_deflection_cantilever(alpha):
     length = 3.0

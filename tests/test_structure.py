@@ -87,6 +87,7 @@ def test_structural_forces_are_the_energy_gradients(ends, tension_only, segments
         assert float(jnp.max(jnp.abs(damping))) > 1e-6 * scale
 
 
+@pytest.mark.slow
 def test_structural_forces_derivative_matches_energy_hessian():
     """Reverse mode through the closed form gives the (symmetric) stiffness matrix."""
     model = _model("clamped bottom")

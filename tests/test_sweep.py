@@ -232,6 +232,7 @@ def test_adaptive_sweep_equals_solve_dynamics(tmp_path):
     assert plan.per_output is None and plan.dt is None
 
 
+@pytest.mark.slow
 def test_dask_workers_equal_one_process(main, dask_client, tmp_path):
     sweep, out = main
     dist = tmp_path / "dask.sweep.h5"
@@ -286,6 +287,7 @@ def test_interrupted_sweep_resumes_to_the_same_file(main, tmp_path, capsys):
     assert_same(responses_of(path), responses_of(out))
 
 
+@pytest.mark.slow
 def test_sharded_over_four_host_devices_equals_unsharded(main, tmp_path):
     sweep, out = main
     folder = Path(sweep.folder)
@@ -307,6 +309,7 @@ def test_sharded_over_four_host_devices_equals_unsharded(main, tmp_path):
     assert_same(responses_of(tmp_path / "sharded.sweep.h5"), responses_of(out))
 
 
+@pytest.mark.slow
 def test_hdf5_opens_in_xarray_with_named_dimensions_and_units(main, tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")

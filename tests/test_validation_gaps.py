@@ -330,6 +330,7 @@ def test_modes_of_one_held_segment_refused(tmp_path, bottom, top):
     assert "riser.segments = 1" in line and "at least 2 segments or a free end" in line
 
 
+@pytest.mark.slow
 def test_run_of_one_held_segment_and_its_post_processing(tmp_path):
     """A one-segment run between pinned ends writes its result (joint series of width 0);
     `vivjax post` refuses it in one line: stresses are evaluated at joints and it has none."""

@@ -114,6 +114,7 @@ added_mass_normal = 0.0
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("zeta", [0.0, 0.15, 0.5, 1.0])
 def test_damped_stability_limit_of_the_scheme(zeta):
     """x'' + gamma x' + omega^2 x = 0 with the predicted velocity: stable just below
@@ -176,6 +177,7 @@ def forced_wake():
     return model, initial_state(model, r)
 
 
+@pytest.mark.slow
 def test_second_order_with_drag_and_wake_state(forced_wake):
     model, y0 = forced_wake
     ts = jnp.asarray([1.0, 2.0, 3.0])
@@ -211,6 +213,7 @@ def test_gradient_matches_finite_differences(forced_wake):
     assert_gradient_matches_central_differences(loss, jnp.asarray([1.1, 0.9]))
 
 
+@pytest.mark.slow
 def test_simulate_lines_steps_up_with_outputs(forced_wake):
     """simulate rounds Verlet's step to fit the output interval; chunk restarts (which
     re-evaluate the forces at the true velocity) change the result by less than the

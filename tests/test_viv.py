@@ -136,6 +136,7 @@ def test_no_current_or_no_mode_in_the_band_gives_no_response(string, speed):
     assert math.isinf(pred.critical["life"])
 
 
+@pytest.mark.slow
 def test_gradient_of_log_life_against_central_differences(string):
     _, _, pred = string
     problem, coef = pred.problem, pred.coefficients
@@ -236,6 +237,7 @@ def test_cli_summary_file_and_bad_input(tmp_path, capsys):
     assert (cfg.read_bytes(), fat.read_bytes()) == before
 
 
+@pytest.mark.slow
 def test_added_mass_table_at_the_response_amplitude(string):
     """Ca(A/D) rising from 1 at rest to 2 at A/D = 1 (two grid points: PCHIP with zero end
     slopes, Ca = 1 + 3 a^2 - 2 a^3) goes through the Ca-frequency iteration: at the
