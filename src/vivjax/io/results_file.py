@@ -1,6 +1,6 @@
 """HDF5 result files: the public layout, CF-style attributes and atomic writes.
 
-Layout (see README, "Result files"): root attributes ``vivjax_version``, ``config``,
+Layout (docs/results.md): root attributes ``vivjax_version``, ``config``,
 ``created``; ``/time``; groups ``/nodes``, ``/segments``, ``/joints``, ``/reactions`` with a
 time axis; the same groups under ``/static`` without it; ``/modes``. Every dataset has
 ``units`` and ``long_name`` attributes, and its axes are HDF5 dimension scales (``time``,
