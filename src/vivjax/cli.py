@@ -127,14 +127,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     vv.add_argument("--damping-ratio", type=float, help="modal structural damping ratio")
 
-    sw = add["sweep"]
-    sw.add_argument("config", help="sweep config (TOML or YAML)")
-    sw.add_argument("-o", "--output", help="sweep file (default: CONFIG stem + .sweep.h5)")
-    sw.add_argument("--resume", action="store_true", help="skip the chunks already written")
-    where = sw.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, help="start a local Dask cluster of N processes")
-    where.add_argument("--scheduler", help="address of a running Dask scheduler (tcp://HOST:8786)")
-    sw.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
+    from vivjax.sweep.command import add_sweep_arguments
+
+    add_sweep_arguments(add["sweep"])
 
     cal = add["calibrate"]
     cal.add_argument("config", help="calibration config (TOML or YAML)")

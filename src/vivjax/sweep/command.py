@@ -4,7 +4,7 @@ The CLI wires it in as it does ``calibrate``::
 
     from vivjax.sweep import command
     p = subparsers.add_parser("sweep", help=command.SWEEP_HELP)
-    command.add_sweep_arguments(p)
+    command.add_sweep_arguments(p)  # the CLI adds --debug to every verb
     p.set_defaults(handler=command.sweep_from_args)
 
 :func:`sweep_from_args` reads ``args.config``, ``args.output`` (default
@@ -57,7 +57,6 @@ def add_sweep_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress output")
     parser.add_argument("--no-plots", action="store_true", help="do not write PNG plots")
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
 def default_output(config: str | Path) -> Path:
