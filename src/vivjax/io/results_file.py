@@ -28,7 +28,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from vivjax import __version__
+from vivjax._version import __version__
 from vivjax.errors import RunError, UserError
 from vivjax.io.files import (
     durable_write,

@@ -561,7 +561,7 @@ def _scale(g, name, data, units, long_name):
 
 
 def _write_post(path: Path, content: dict) -> None:
-    from vivjax import __version__
+    from vivjax._version import __version__
 
     def write(tmp):
         with h5py.File(tmp, "w") as f:

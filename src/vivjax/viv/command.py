@@ -47,7 +47,7 @@ def write_viv(path: Path, pred, config_text: str = "") -> None:
     """The prediction as HDF5 (layout in docs/viv.md), atomically."""
     import h5py
 
-    from vivjax import __version__
+    from vivjax._version import __version__
     from vivjax.io.files import atomic_write
 
     res = pred.response

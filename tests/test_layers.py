@@ -1,0 +1,84 @@
+"""The package's import layers (docs/api.md, "Layout"): every import of a vivjax module by
+another, at module level or inside a function, goes down the layers, never up.
+
+The layers, from the bottom: the base modules (no vivjax imports at all); the model and the
+physics (one layer: the model's types hold the physics' interfaces, the physics reads the
+model); the solvers; io; post; the jobs built on them (pipeline and commands, then sweep,
+viv and calibration); the CLI and the package's namespace on top.
+"""
+
+import ast
+from pathlib import Path
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "vivjax"
+
+BASE = {"_version", "_precision", "_lazy", "errors", "progress", "interrupts"}
+#: the layers a layer may import, besides itself
+ALLOWED = {
+    **{name: set() for name in BASE},
+    "model": BASE | {"physics"},
+    "physics": BASE | {"model"},
+    "solvers": BASE | {"model", "physics"},
+    "io": BASE | {"model", "physics"},
+    "post": BASE | {"model", "physics", "solvers", "io"},
+    "pipeline": BASE | {"model", "physics", "solvers", "io", "post"},
+    "commands": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
+    "sweep": BASE | {"model", "physics", "solvers", "io", "post"},
+    "viv": BASE | {"model", "physics", "solvers", "io", "post", "pipeline", "commands"},
+    "calibration": BASE | {"model", "physics", "solvers", "io", "post"},
+}
+TOP = {"cli", "__init__"}  # may import anything
+
+
+def _layer(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """(line, imported vivjax module) for every import in the file, nested ones included."""
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            if node.module == "vivjax":
+                found += [(node.lineno, f"vivjax.{a.name}") for a in node.names]
+            elif node.module.startswith("vivjax."):
+                found.append((node.lineno, node.module))
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.startswith("vivjax.")]
+        elif isinstance(node, ast.ImportFrom) and node.level > 0:
+            found.append((node.lineno, "relative import"))
+    return found
+
+
+def test_every_module_has_a_layer():
+    layers = {
+        _layer("vivjax." + p.relative_to(SRC).with_suffix("").parts[0]) for p in SRC.rglob("*.py")
+    }
+    assert layers <= set(ALLOWED) | TOP, sorted(layers - set(ALLOWED) - TOP)
+
+
+def test_imports_go_down_the_layers():
+    wrong = []
+    for path in sorted(SRC.rglob("*.py")):
+        rel = path.relative_to(SRC)
+        own = _layer("vivjax." + rel.with_suffix("").parts[0])
+        if own in TOP:
+            continue
+        for line, target in _imports(path):
+            if target == "relative import":
+                wrong.append(f"{rel}:{line}: a relative import (vivjax uses absolute ones)")
+                continue
+            layer = _layer(target)
+            if layer != own and layer not in ALLOWED[own]:
+                wrong.append(f"{rel}:{line}: {own} imports {target} ({layer})")
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_rules_reject_an_upward_import(tmp_path):
+    """The check itself: a physics module that imports post is reported."""
+    module = tmp_path / "bad.py"
+    module.write_text("def f():\n    from vivjax.post.fatigue import miner\n")
+    ((line, target),) = _imports(module)
+    assert (line, target) == (2, "vivjax.post.fatigue")
+    assert _layer(target) not in ALLOWED["physics"]
