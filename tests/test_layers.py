@@ -8,6 +8,7 @@ viv and calibration); the CLI and the package's namespace on top.
 """
 
 import ast
+import graphlib
 from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "vivjax"
@@ -40,10 +41,9 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     found = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            if node.module == "vivjax":
-                found += [(node.lineno, f"vivjax.{a.name}") for a in node.names]
-            elif node.module.startswith("vivjax."):
-                found.append((node.lineno, node.module))
+            if node.module == "vivjax" or node.module.startswith("vivjax."):
+                # the name may be a submodule (``from vivjax.sweep import distributed``)
+                found += [(node.lineno, f"{node.module}.{a.name}") for a in node.names]
         elif isinstance(node, ast.Import):
             found += [(node.lineno, a.name) for a in node.names if a.name.startswith("vivjax.")]
         elif isinstance(node, ast.ImportFrom) and node.level > 0:
@@ -75,10 +75,32 @@ def test_imports_go_down_the_layers():
     assert not wrong, "\n".join(wrong)
 
 
+def _module(path: Path) -> str:
+    return ".".join(("vivjax", *path.relative_to(SRC).with_suffix("").parts)).removesuffix(
+        ".__init__"
+    )
+
+
+def test_no_module_imports_itself_through_others():
+    """No import cycle between modules, nested imports included (a cycle that only works
+    because one side imports inside a function still ties the two modules together)."""
+    modules = {_module(p): p for p in SRC.rglob("*.py")}
+    graph = {}
+    for name, path in modules.items():
+        deps = set()
+        for _, target in _imports(path):
+            while target not in modules and "." in target:
+                target = target.rsplit(".", 1)[0]  # an attribute of a module
+            if target in modules and target not in (name, "vivjax"):
+                deps.add(target)
+        graph[name] = deps
+    graphlib.TopologicalSorter(graph).prepare()  # CycleError names the cycle
+
+
 def test_the_rules_reject_an_upward_import(tmp_path):
     """The check itself: a physics module that imports post is reported."""
     module = tmp_path / "bad.py"
     module.write_text("def f():\n    from vivjax.post.fatigue import miner\n")
     ((line, target),) = _imports(module)
-    assert (line, target) == (2, "vivjax.post.fatigue")
+    assert (line, target) == (2, "vivjax.post.fatigue.miner")
     assert _layer(target) not in ALLOWED["physics"]

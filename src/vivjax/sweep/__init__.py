@@ -4,7 +4,7 @@ A sweep config (``[sweep]``, :mod:`vivjax.sweep.config`) names a base model conf
 the numeric keys to vary; each case is the base config with its values applied. The cases
 run in chunks of ``chunk_cases``: every chunk is one compiled, vmapped function that
 integrates the dynamics and reduces the states to responses (:mod:`vivjax.sweep.responses`)
-inside the compiled code (:mod:`vivjax.sweep.run`). Chunks run in this process or as tasks
+inside the compiled code (:mod:`vivjax.sweep.chunks`). Chunks run in this process or as tasks
 on a Dask cluster (:mod:`vivjax.sweep.distributed`), and are appended to ``sweep.h5`` as
 they complete (:mod:`vivjax.sweep.output`), so an interrupted sweep resumes where it
 stopped. :mod:`vivjax.sweep.plots` draws the response curves and
@@ -26,9 +26,9 @@ _PUBLIC = {
     "load_sweep": "vivjax.sweep.config",
     "parse_sweep": "vivjax.sweep.config",
     "sweep_markdown": "vivjax.sweep.config",
-    "Plan": "vivjax.sweep.run",
-    "make_plan": "vivjax.sweep.run",
-    "run_chunk": "vivjax.sweep.run",
+    "Plan": "vivjax.sweep.chunks",
+    "make_plan": "vivjax.sweep.chunks",
+    "run_chunk": "vivjax.sweep.chunks",
     "run_sweep": "vivjax.sweep.run",
     "SweepInterrupted": "vivjax.sweep.run",
     "case_responses": "vivjax.sweep.responses",

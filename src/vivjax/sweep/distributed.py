@@ -65,8 +65,8 @@ def chunk_task(payload: dict, index: int, plan: dict) -> dict:
     """Run chunk ``index`` of the sweep in ``payload`` (:meth:`Sweep.payload`) with the plan
     ``plan`` (:meth:`Plan.as_dict`) on this worker; the responses as NumPy arrays."""
     _worker_setup()
+    from vivjax.sweep.chunks import Plan, run_chunk
     from vivjax.sweep.config import parse_sweep
-    from vivjax.sweep.run import Plan, run_chunk
 
     sweep = parse_sweep(
         payload["text"],
