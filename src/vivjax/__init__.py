@@ -86,6 +86,7 @@ _PUBLIC: dict[str, str] = {
     "AbstractCoefficient": "vivjax.physics.coefficients",
     "ConstantCoefficient": "vivjax.physics.coefficients",
     "CoefficientTable": "vivjax.physics.coefficients",
+    "ZonedCoefficient": "vivjax.physics.coefficients",
     "COEFFICIENT_KEYS": "vivjax.physics.coefficients",
     "AXIS_NAMES": "vivjax.physics.coefficients",
     "aspect_ratio_factor": "vivjax.physics.coefficients",

@@ -34,6 +34,11 @@ class Section(eqx.Module):
     """Per-segment section and material properties (all arrays of shape (segments,)).
 
     ``mass_per_length`` is the structure alone; the contents are in :class:`InternalFluid`.
+    ``outer_diameter`` is the diameter the water sees (drag, added mass, buoyancy, external
+    pressure); ``pipe_diameter``, where given, is the outer diameter of the pipe wall when
+    it differs (a zone of buoyancy modules, config ``riser.zones``), used for the wall area
+    and the bending fibre of the stresses; None: the wall's outer diameter is
+    ``outer_diameter``.
     ``axial_damping`` C (N s) gives the axial damping force C d(strain)/dt;
     ``bending_damping`` c_b (N m s, per joint) gives the moment c_b d(kappa_b)/dt.
     ``damped`` (static) switches the damping forces on; the builder sets it false when
@@ -51,6 +56,7 @@ class Section(eqx.Module):
     youngs_modulus: Float[Array, " segments"]
     axial_damping: Float[Array, " segments"]
     bending_damping: Float[Array, " joints"]
+    pipe_diameter: Float[Array, " segments"] | None = None
     tension_only: bool = eqx.field(static=True, default=False)
     damped: bool = eqx.field(static=True, default=True)
 
@@ -63,13 +69,23 @@ class Section(eqx.Module):
         return 0.25 * jnp.pi * self.inner_diameter**2
 
     @property
+    def wall_diameter(self) -> Float[Array, " segments"]:
+        """Outer diameter of the pipe wall (m): ``pipe_diameter``, else ``outer_diameter``."""
+        return self.outer_diameter if self.pipe_diameter is None else self.pipe_diameter
+
+    @property
     def wall_area(self) -> Float[Array, " segments"]:
-        return self.outer_area - self.inner_area
+        if self.pipe_diameter is None:
+            return self.outer_area - self.inner_area
+        return 0.25 * jnp.pi * self.pipe_diameter**2 - self.inner_area
 
 
 class InternalFluid(eqx.Module):
     """Conveyed fluid: density (kg/m3), volume flow rate (m3/s, bottom to top) and the
     internal pressure at the two ends (Pa), linear in arc length between them.
+
+    ``density`` is a scalar, or one value per segment (segments,) where zones of the
+    riser hold other contents (config ``riser.zones``).
 
     ``flowing`` (static) switches the internal-flow forces on; the builder sets it false
     when the flow rate is zero, so the right-hand side skips them (forces that vanish but
@@ -79,7 +95,7 @@ class InternalFluid(eqx.Module):
     catches the omission where the values are concrete.
     """
 
-    density: Float[Array, ""]
+    density: Float[Array, ""] | Float[Array, " segments"]
     flow_rate: Float[Array, ""]
     pressure_bottom: Float[Array, ""]
     pressure_top: Float[Array, ""]
@@ -197,6 +213,9 @@ class Model(eqx.Module):
 
     ``structural_damping`` is None without modal or Rayleigh damping (the right-hand side
     then skips it: the switch is the pytree's structure, static like ``section.damped``).
+    ``lift_excitation`` (segments,), where given, multiplies the lift model's force on each
+    segment: 0 on the segments of a zone without excitation (config ``riser.zones``,
+    ``lift_model = "none"``: strakes), 1 elsewhere; None: every segment is excited.
     """
 
     section: Section
@@ -206,6 +225,7 @@ class Model(eqx.Module):
     hydrodynamics: Hydrodynamics
     lift_model: AbstractLiftModel
     structural_damping: StructuralDamping | None = None
+    lift_excitation: Float[Array, " segments"] | None = None
 
     @property
     def n_segments(self) -> int:

@@ -55,7 +55,7 @@ from vivjax.io.config import config_from_dict
 from vivjax.io.records import ModelInfo, Record, Run
 from vivjax.model import Model
 from vivjax.physics.dynamics import State, accelerations, apply_constraints
-from vivjax.physics.hydrodynamics import added_mass, morison_forces, segment_flow
+from vivjax.physics.hydrodynamics import added_mass, lift_forces, morison_forces, segment_flow
 from vivjax.physics.motion import HarmonicMotion, TableMotion
 from vivjax.physics.structure import pressure_tension, wall_tension
 
@@ -289,7 +289,7 @@ def hydrodynamic_force(model: Model, t, state: State) -> Float[Array, 3]:
     acc = accelerations(model, t, r, v, state.lift)[0]
     flow, extras = segment_flow(model, t, r, v, state.lift)
     seg_acc = 0.5 * (acc[1:] + acc[:-1])
-    force = morison_forces(model, flow, extras) + model.lift_model.force(state.lift, flow)
+    force = morison_forces(model, flow, extras) + lift_forces(model, state.lift, flow)
     force = force - jnp.einsum("sij,sj->si", added_mass(model, flow, extras), seg_acc)
     return jnp.sum(force, axis=0)
 

@@ -12,6 +12,11 @@ two segments turning about their joint (m_t: structure + contents per length).
 :class:`vivjax.model.StructuralDamping` without its matrix, which needs the static state
 (:func:`vivjax.solvers.modes.with_structural_damping`).
 
+Zones (``[[riser.zones]]``) fill the per-segment arrays over their arc-length ranges with
+their own section, contents, coefficients and lift excitation (:func:`segment_properties`);
+the segments outside every zone keep the riser's own. A model without zones, or whose
+zones repeat the riser's properties, is the same pytree with the same arrays as before.
+
 The stress-free reference shape, which statics starts from, is the straight line between
 the two end positions with equal segments.
 """
@@ -26,7 +31,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from vivjax.io.config import Config, ConfigError
+from vivjax.io.config import Config, ConfigError, zone_label
 from vivjax.io.tables import load_table, resolve_coefficient
 from vivjax.model import (
     Boundary,
@@ -39,7 +44,12 @@ from vivjax.model import (
     StructuralDamping,
 )
 from vivjax.physics.builtin_tables import builtin_table_names, excitation_table
-from vivjax.physics.coefficients import COEFFICIENT_KEYS, CoefficientTable, aspect_ratio_factor
+from vivjax.physics.coefficients import (
+    COEFFICIENT_KEYS,
+    CoefficientTable,
+    ZonedCoefficient,
+    aspect_ratio_factor,
+)
 from vivjax.physics.current import DepthProfileCurrent, NoCurrent
 from vivjax.physics.lift import (
     NoLift,
@@ -241,6 +251,121 @@ def _lift_model(cfg_lift, n_segments, base_dir: Path = Path(".")):
     )
 
 
+@dataclass(frozen=True)
+class SegmentProperties:
+    """Per-segment section properties of a riser with its zones (NumPy arrays (segments,)):
+    outer (hydrodynamic) and pipe diameters, inner diameter, Young's modulus, structural
+    mass per length, EA, EI, contents density, and ``zone`` (-1 outside every zone, else
+    the index in ``riser.zones``)."""
+
+    hydrodynamic_diameter: np.ndarray
+    outer_diameter: np.ndarray
+    inner_diameter: np.ndarray
+    youngs_modulus: np.ndarray
+    mass_per_length: np.ndarray
+    axial_stiffness: np.ndarray
+    bending_stiffness: np.ndarray
+    contents_density: np.ndarray
+    zone: np.ndarray
+
+
+def _pipe(od, idm, e, rho, m_s=None, ea=None, ei=None):
+    """Mass per length, EA and EI of a hollow circular pipe, the given ones kept."""
+    wall = 0.25 * np.pi * (od**2 - idm**2)
+    inertia = np.pi / 64.0 * (od**4 - idm**4)
+    return (
+        rho * wall if m_s is None else m_s,
+        e * wall if ea is None else ea,
+        e * inertia if ei is None else ei,
+    )
+
+
+def segment_properties(riser: dict) -> SegmentProperties:
+    """The per-segment properties of the validated ``riser`` table and its zones.
+
+    A zone's outer and inner diameter, Young's modulus, wall density and contents default to
+    the riser's. Its mass per length (EA, EI) is the zone's key where given; else the
+    riser's own value where the zone keeps the inputs it is derived from (outer and inner
+    diameter and density; for EA and EI the diameters and Young's modulus), else computed
+    from the zone's pipe. The hydrodynamic diameter defaults to the zone's outer diameter.
+    """
+    n = riser["segments"]
+    l0 = riser["length"] / n
+    od, idm, e, rho = (
+        riser[k] for k in ("outer_diameter", "inner_diameter", "youngs_modulus", "density")
+    )
+    m_s, ea, ei = _pipe(
+        od,
+        idm,
+        e,
+        rho,
+        riser["mass_per_length"],
+        riser["axial_stiffness"],
+        riser["bending_stiffness"],
+    )
+    ones = np.ones(n)
+    props = {
+        "hydrodynamic_diameter": od * ones,
+        "outer_diameter": od * ones,
+        "inner_diameter": idm * ones,
+        "youngs_modulus": e * ones,
+        "mass_per_length": m_s * ones,
+        "axial_stiffness": ea * ones,
+        "bending_stiffness": ei * ones,
+        "contents_density": riser["internal_fluid"]["density"] * ones,
+    }
+    zone = np.full(n, -1)
+    for k, z in enumerate(riser["zones"]):
+        first, last = round(z["start"] / l0), round(z["end"] / l0)
+
+        def own(key, base, z=z):
+            return base if z[key] is None else z[key]
+
+        z_od, z_id = own("outer_diameter", od), own("inner_diameter", idm)
+        z_e, z_rho = own("youngs_modulus", e), own("density", rho)
+        geometry = z["outer_diameter"] is not None or z["inner_diameter"] is not None
+        mass_kept = not geometry and z["density"] is None
+        stiff_kept = not geometry and z["youngs_modulus"] is None
+        z_m, z_ea, z_ei = _pipe(
+            z_od,
+            z_id,
+            z_e,
+            z_rho,
+            z["mass_per_length"] if z["mass_per_length"] is not None or not mass_kept else m_s,
+            z["axial_stiffness"] if z["axial_stiffness"] is not None or not stiff_kept else ea,
+            z["bending_stiffness"] if z["bending_stiffness"] is not None or not stiff_kept else ei,
+        )
+        values = {
+            "hydrodynamic_diameter": own("hydrodynamic_diameter", z_od),
+            "outer_diameter": z_od,
+            "inner_diameter": z_id,
+            "youngs_modulus": z_e,
+            "mass_per_length": z_m,
+            "axial_stiffness": z_ea,
+            "bending_stiffness": z_ei,
+            "contents_density": own("contents_density", riser["internal_fluid"]["density"]),
+        }
+        for key, value in values.items():
+            props[key][first:last] = value
+        zone[first:last] = k
+    return SegmentProperties(**props, zone=zone)
+
+
+def _zoned_coefficient(riser: dict, key: str, own, resolve, zone: np.ndarray):
+    """The riser's coefficient ``own`` where no zone gives ``key``, else a
+    :class:`ZonedCoefficient`: part 0 the riser's, then one part per zone that gives it.
+    The structure depends on which zones give the key, not on the values, so that the cases
+    of a sweep over a zone's value batch together."""
+    parts, segment_part = [own], np.zeros(zone.size, dtype=int)
+    for k, z in enumerate(riser["zones"]):
+        if z[key] is not None:
+            segment_part[zone == k] = len(parts)
+            parts.append(resolve(z[key], k))
+    if len(parts) == 1:
+        return own
+    return ZonedCoefficient(parts, segment_part.tolist())
+
+
 def initial_positions(config: Config) -> np.ndarray:
     """The stress-free reference shape: equal segments on the line between the ends."""
     riser = config.data["riser"]
@@ -255,41 +380,39 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
     c = config.data
     env_c, riser, hyd_c = c["environment"], c["riser"], c["hydrodynamics"]
     n = riser["segments"]
-    od, idm = riser["outer_diameter"], riser["inner_diameter"]
-    wall = 0.25 * np.pi * (od**2 - idm**2)
-    inertia = np.pi / 64.0 * (od**4 - idm**4)
-    e = riser["youngs_modulus"]
-    m_s = riser["mass_per_length"]
-    if m_s is None:
-        m_s = riser["density"] * wall
-    ea = riser["axial_stiffness"] if riser["axial_stiffness"] is not None else e * wall
-    ei = riser["bending_stiffness"] if riser["bending_stiffness"] is not None else e * inertia
+    props = segment_properties(riser)
+    od, idm = props.outer_diameter, props.inner_diameter
+    e, m_s = props.youngs_modulus, props.mass_per_length
+    ea, ei = props.axial_stiffness, props.bending_stiffness
     l0 = riser["length"] / n
     fluid_c = riser["internal_fluid"]
-    m_t = m_s + fluid_c["density"] * 0.25 * np.pi * idm**2
+    m_t = m_s + props.contents_density * 0.25 * np.pi * idm**2
     ones = np.ones(n)
 
     bottom, top = riser["bottom"], riser["top"]
     bottom_clamped = bottom["condition"] == "clamped"
     top_clamped = top["condition"] == "clamped"
     n_joints = n - 1 + int(bottom_clamped) + int(top_clamped)
-    axial_damping = riser["axial_damping_ratio"] * l0 * np.sqrt(ea * m_t) * ones
+    axial_damping = riser["axial_damping_ratio"] * l0 * np.sqrt(ea * m_t)
+    hydro_d = props.hydrodynamic_diameter
+    contents = props.contents_density
 
     section = Section(
         length=_f(l0 * ones),
-        outer_diameter=_f(od * ones),
-        inner_diameter=_f(idm * ones),
-        mass_per_length=_f(m_s * ones),
-        axial_stiffness=_f(ea * ones),
-        bending_stiffness=_f(ei * ones),
-        youngs_modulus=_f(e * ones),
+        outer_diameter=_f(hydro_d),
+        inner_diameter=_f(idm),
+        mass_per_length=_f(m_s),
+        axial_stiffness=_f(ea),
+        bending_stiffness=_f(ei),
+        youngs_modulus=_f(e),
         axial_damping=_f(axial_damping),
         bending_damping=_f(np.zeros(n_joints)),  # set below from the joint stiffness
+        pipe_diameter=_f(od) if _zones_give(riser, "hydrodynamic_diameter") else None,
         tension_only=riser["tension_only"],
         damped=riser["axial_damping_ratio"] > 0 or riser["bending_damping_ratio"] > 0,
     )
     fluid = InternalFluid(
-        density=_f(fluid_c["density"]),
+        density=_f(contents if _zones_give(riser, "contents_density") else fluid_c["density"]),
         flow_rate=_f(fluid_c["flow_rate"]),
         pressure_bottom=_f(fluid_c["pressure_bottom"]),
         pressure_top=_f(fluid_c["pressure_top"]),
@@ -387,17 +510,41 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
             raise ConfigError(f"hydrodynamics.{key} = {hyd_c[key]!r}: {problem}")
         return coef
 
+    def zone_coefficient(key, spec, k):
+        name = f"{zone_label(riser['zones'], k)}.{key}"
+        try:
+            coef = resolve_coefficient(spec, key, base_dir=config.base_dir)
+        except ValueError as err:
+            msg = str(err).replace(f"hydrodynamics.{key} = {spec!r}: ", "")
+            raise ConfigError(f"{name} = {spec!r}: {msg}") from None
+        problem = unsupplied_axes(key, getattr(coef, "axes", ()), lift_name)
+        if problem:
+            raise ConfigError(f"{name} = {spec!r}: {problem}")
+        return coef
+
+    def zoned(key):
+        return _zoned_coefficient(
+            riser,
+            key,
+            coefficient_checked(key),
+            hyd_c[key],
+            lambda spec, k: zone_coefficient(key, spec, k),
+            props.zone,
+        )
+
     aspect = hyd_c["aspect_ratio"]
     drag_factor = (
-        1.0 if aspect == "none" else float(aspect_ratio_factor(riser["length"] / od, aspect))
+        1.0
+        if aspect == "none"
+        else float(aspect_ratio_factor(riser["length"] / riser["outer_diameter"], aspect))
     )
     hydro = Hydrodynamics(
-        drag_normal=coefficient_checked("drag_normal"),
-        drag_tangential=coefficient_checked("drag_tangential"),
-        added_mass_normal=coefficient_checked("added_mass_normal"),
-        lift=coefficient_checked("lift"),
-        fluctuating_drag=coefficient_checked("fluctuating_drag"),
-        strouhal=coefficient_checked("strouhal"),
+        drag_normal=zoned("drag_normal"),
+        drag_tangential=zoned("drag_tangential"),
+        added_mass_normal=zoned("added_mass_normal"),
+        lift=zoned("lift"),
+        fluctuating_drag=zoned("fluctuating_drag"),
+        strouhal=zoned("strouhal"),
         roughness=_f(hyd_c["roughness"]),
         turbulence_intensity=_f(hyd_c["turbulence_intensity"]),
         drag_factor=_f(drag_factor),
@@ -416,14 +563,16 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         hydrodynamics=hydro,
         lift_model=_lift_model(hyd_c["lift_model"], n, config.base_dir),
         structural_damping=structural,
+        lift_excitation=_lift_excitation(riser, props.zone),
     )
     zeta_b = riser["bending_damping_ratio"]
     if zeta_b > 0:
         k_joint = joint_stiffness(model)
+        m_joint = m_t[0] if np.all(m_t == m_t[0]) else _joint_mean(m_t, bottom_clamped, top_clamped)
         model = eqx.tree_at(
             lambda m: m.section.bending_damping,
             model,
-            2.0 * zeta_b * jnp.sqrt(k_joint * m_t * l0**3 / 6.0),
+            2.0 * zeta_b * jnp.sqrt(k_joint * m_joint * l0**3 / 6.0),
         )
     sim, st = c["simulation"], c["statics"]
     if sim["solver"] == "imex" and riser["tension_only"]:
@@ -446,6 +595,27 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         statics_load_steps=st["load_steps"],
     )
     return model, settings
+
+
+def _zones_give(riser: dict, key: str) -> bool:
+    """Whether a zone gives ``key``: the model then stores that property per segment (the
+    structure follows the keys given, not their values)."""
+    return any(z[key] is not None for z in riser["zones"])
+
+
+def _lift_excitation(riser: dict, zone: np.ndarray):
+    """1 per excited segment, 0 in the zones with ``lift_model = "none"``; None when every
+    segment is excited."""
+    off = [k for k, z in enumerate(riser["zones"]) if z["lift_model"] == "none"]
+    return _f((~np.isin(zone, off)).astype(float)) if off else None
+
+
+def _joint_mean(per_segment: np.ndarray, bottom_clamped: bool, top_clamped: bool):
+    """The mean of the two segments at each joint (a clamped end: its end segment)."""
+    inner = 0.5 * (per_segment[1:] + per_segment[:-1])
+    parts = [per_segment[:1]] if bottom_clamped else []
+    parts += [inner] + ([per_segment[-1:]] if top_clamped else [])
+    return np.concatenate(parts)
 
 
 #: table axes the simulator supplies to every coefficient
@@ -490,6 +660,11 @@ def input_files(config: Config) -> list[Path]:
         if named and spec not in builtin_table_names(key):
             path = Path(spec).expanduser()
             files.append(path if path.is_absolute() else config.base_dir / path)
+    for zone in config.data["riser"]["zones"]:
+        for key in COEFFICIENT_KEYS:
+            spec = zone[key]
+            if isinstance(spec, str) and spec not in builtin_table_names(key):
+                files.append(_resolve(spec, config.base_dir))
     lift = config.data["hydrodynamics"]["lift_model"]
     if lift["model"] == "response" and Path(lift["excitation"]).suffix.lower() in (
         ".csv",

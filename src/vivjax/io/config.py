@@ -70,6 +70,67 @@ END_SCHEMA = {
 }
 
 
+#: the tolerance of a zone boundary on a node, as a fraction of the segment length
+ZONE_NODE_TOLERANCE = 1.0e-6
+
+ZONE_SCHEMA = {
+    "name": Key("str", "", "", "label of the zone in messages"),
+    "start": _pos(
+        "lower end of the zone: unstretched arc length from the bottom end (node 0); on a node",
+        "m",
+        REQUIRED,
+        False,
+    ),
+    "end": _pos("upper end of the zone (arc length from the bottom end); on a node", "m"),
+    "outer_diameter": _pos("outer diameter of the pipe (default: the riser's)", "m", None),
+    "inner_diameter": _pos("inner diameter (default: the riser's)", "m", None, False),
+    "hydrodynamic_diameter": _pos(
+        "diameter the water sees (drag, added mass, buoyancy, external pressure): buoyancy "
+        "modules or strakes around the pipe (default: the zone's outer_diameter)",
+        "m",
+        None,
+    ),
+    "youngs_modulus": _pos("Young's modulus of the wall (default: the riser's)", "Pa", None),
+    "density": _pos("density of the wall material (default: the riser's)", "kg/m3", None, False),
+    "mass_per_length": _pos(
+        "structural mass per length, buoyancy modules included (default: the riser's if the "
+        "zone keeps its outer_diameter, inner_diameter and density, else density times the "
+        "zone's wall area)",
+        "kg/m",
+        None,
+    ),
+    "axial_stiffness": _pos(
+        "EA (default: the riser's if the zone keeps its outer_diameter, inner_diameter and "
+        "youngs_modulus, else from the zone's wall)",
+        "N",
+        None,
+    ),
+    "bending_stiffness": _pos(
+        "EI (default: as axial_stiffness)",
+        "N m2",
+        None,
+        False,
+    ),
+    "contents_density": _pos(
+        "density of the contents (default: riser.internal_fluid.density)", "kg/m3", None, False
+    ),
+    "drag_normal": Key("coefficient", None, "", "CD in the zone (default: the riser's)"),
+    "drag_tangential": Key("coefficient", None, "", "tangential drag coefficient in the zone"),
+    "added_mass_normal": Key("coefficient", None, "", "CM in the zone"),
+    "lift": Key("coefficient", None, "", "RMS lift coefficient CL in the zone"),
+    "fluctuating_drag": Key("coefficient", None, "", "RMS fluctuating drag CD' in the zone"),
+    "strouhal": Key("coefficient", None, "", "Strouhal number in the zone"),
+    "lift_model": Key(
+        "str",
+        "riser",
+        "",
+        "`riser`: the lift model of hydrodynamics.lift_model acts on the zone's segments; "
+        "`none`: no lift or fluctuating-drag excitation there (strakes)",
+        choices=("riser", "none"),
+    ),
+}
+
+
 SCHEMA: dict = {
     "description": Key("str", "", "", "a one-line description of the model (figure titles)"),
     "environment": {
@@ -187,6 +248,7 @@ SCHEMA: dict = {
                 ),
             }
         ],
+        "zones": [ZONE_SCHEMA],
     },
     "hydrodynamics": {
         "drag_normal": Key(
@@ -379,6 +441,7 @@ def _cross_checks(cfg: dict, add) -> None:
             node = item["node"]
             if isinstance(node, int) and not 0 <= node <= n:
                 add(f"riser.{group}.{i}.node = {node}: must be between 0 and riser.segments = {n}")
+    _zone_checks(riser, add)
     cur = env["current"]
     if cur["profile"] == "table":
         missing = [k for k in ("depths", "speeds") if cur[k] is None]
@@ -421,6 +484,62 @@ def _cross_checks(cfg: dict, add) -> None:
             f"simulation.output_interval = {sim['output_interval']!r}; allowed at most "
             f"{MAX_OUTPUTS} (a longer output_interval or a shorter duration)"
         )
+
+
+def zone_label(zones: list, i: int) -> str:
+    """``riser.zones.<i>``, with the zone's name where it has one."""
+    name = zones[i]["name"]
+    return f"riser.zones.{i}" + (f" ({name!r})" if name else "")
+
+
+def _zone_checks(riser: dict, add) -> None:
+    """Zones: start < end, inside the riser, on nodes, not overlapping; the zone's inner
+    diameter below its outer diameter."""
+    zones, length, n = riser["zones"], riser["length"], riser["segments"]
+    l0 = length / n
+    tol = ZONE_NODE_TOLERANCE * l0
+    placed = []
+    for i, z in enumerate(zones):
+        label = zone_label(zones, i)
+        if z["end"] <= z["start"]:
+            add(f"{label}.end = {z['end']:g} m: must be greater than start = {z['start']:g} m")
+            continue
+        outside = [k for k in ("start", "end") if z[k] > length + tol]
+        for k in outside:
+            add(
+                f"{label}.{k} = {z[k]:g} m: outside the riser, whose arc length runs from 0 "
+                f"to riser.length = {length:g} m"
+            )
+        off = False
+        for k in ("start", "end"):
+            if k in outside:
+                continue
+            x = z[k] / l0
+            if abs(x - round(x)) * l0 > tol:
+                j = math.floor(x)
+                add(
+                    f"{label}.{k} = {z[k]:g} m: inside segment {j}, between the nodes at "
+                    f"{j * l0:g} m (node {j}) and {(j + 1) * l0:g} m (node {j + 1}); zone "
+                    f"ends must be on nodes (multiples of riser.length / riser.segments = "
+                    f"{l0:g} m)"
+                )
+                off = True
+        od = z["outer_diameter"] if z["outer_diameter"] is not None else riser["outer_diameter"]
+        idm = z["inner_diameter"] if z["inner_diameter"] is not None else riser["inner_diameter"]
+        if idm >= od:
+            add(
+                f"{label}.inner_diameter = {idm!r}: must be less than the zone's "
+                f"outer_diameter = {od!r}"
+            )
+        if not outside and not off:
+            placed.append((z["start"], z["end"], i))
+    placed.sort()
+    for (s0, e0, i0), (s1, _, i1) in zip(placed, placed[1:], strict=False):
+        if s1 < e0 - tol:
+            add(
+                f"{zone_label(zones, i1)}.start = {s1:g} m: overlaps "
+                f"{zone_label(zones, i0)} ({s0:g} m to {e0:g} m); zones must not overlap"
+            )
 
 
 def _percent(x: float) -> str:

@@ -9,6 +9,8 @@ the inclination (degrees). The frequency ratio is the non-dimensional vibration 
 f_hat = f D / U (the response lift model supplies it with A/D). Two concrete kinds exist:
 
 - :class:`ConstantCoefficient`: one number (a JAX scalar, calibratable).
+- :class:`ZonedCoefficient`: one coefficient per zone of the riser (config
+  ``riser.zones``), each segment evaluating its zone's.
 - :class:`CoefficientTable`: values on a tensor grid of axes; ``values`` is the
   calibratable array, the grids are fixed. Between grid points the table is interpolated
   with a monotone piecewise-cubic Hermite interpolant (PCHIP, Fritsch and Carlson, SIAM J.
@@ -67,6 +69,7 @@ __all__ = [
     "AbstractCoefficient",
     "CoefficientTable",
     "ConstantCoefficient",
+    "ZonedCoefficient",
     "aspect_ratio_factor",
 ]
 
@@ -319,6 +322,78 @@ class CoefficientTable(AbstractCoefficient):
                 ) from err
             queries.append(q.reshape(-1))
         return _evaluate(self.grids, self.values, re.reshape(-1), tuple(queries)).reshape(shape)
+
+
+@final
+class ZonedCoefficient(AbstractCoefficient):
+    """A coefficient that differs between zones of the riser: segment j evaluates
+    ``parts[segment_part[j]]`` (config ``riser.zones``, docs/config.md).
+
+    **Fields:**
+
+    - `parts`: the coefficients (constants or tables), part 0 the riser's own.
+    - `segment_part`: the part of each segment (static: a tuple of ints, one per segment).
+
+    Called with per-segment queries whose last axis is the segment axis; every part is
+    evaluated on all segments and each segment takes its own part's value (a selection,
+    so derivatives reach each part's leaves from its own segments only).
+    """
+
+    parts: tuple[AbstractCoefficient, ...]
+    segment_part: tuple[int, ...] = eqx.field(static=True)
+
+    def __init__(self, parts: Sequence[AbstractCoefficient], segment_part: Sequence[int]):
+        """**Raises:** `ValueError` when `segment_part` names a part that does not exist."""
+        parts = tuple(parts)
+        segment_part = tuple(int(k) for k in segment_part)
+        bad = [k for k in segment_part if not 0 <= k < len(parts)]
+        if not parts or bad:
+            raise ValueError(
+                f"ZonedCoefficient: segment_part entries must be in 0..{len(parts) - 1}, "
+                f"got {sorted(set(bad))}"
+            )
+        self.parts = parts
+        self.segment_part = segment_part
+
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """The axes of all parts (reynolds first), each once."""
+        names = [a for p in self.parts for a in getattr(p, "axes", ("reynolds",))]
+        return tuple(a for a in AXIS_NAMES if a in names)
+
+    def __call__(
+        self,
+        reynolds: Float[ArrayLike, "*shape"],
+        *,
+        roughness: Float[ArrayLike, "*#shape"] | None = None,
+        turbulence_intensity: Float[ArrayLike, "*#shape"] | None = None,
+        amplitude_ratio: Float[ArrayLike, "*#shape"] | None = None,
+        frequency_ratio: Float[ArrayLike, "*#shape"] | None = None,
+        inclination_deg: Float[ArrayLike, "*#shape"] | None = None,
+    ) -> Float[Array, "*shape"]:
+        """Each segment's part evaluated on the queries (last axis: the segments).
+
+        **Raises:** `ValueError` (at trace time) when the last axis of `reynolds` is not
+        the segment axis."""
+        re = jnp.asarray(reynolds)
+        n = len(self.segment_part)
+        if re.shape[-1:] != (n,):
+            raise ValueError(
+                f"ZonedCoefficient: reynolds must have the {n} segments on its last axis, "
+                f"got shape {re.shape}"
+            )
+        kw = dict(
+            roughness=roughness,
+            turbulence_intensity=turbulence_intensity,
+            amplitude_ratio=amplitude_ratio,
+            frequency_ratio=frequency_ratio,
+            inclination_deg=inclination_deg,
+        )
+        index = np.asarray(self.segment_part)
+        out = self.parts[0](re, **kw)
+        for k in range(1, len(self.parts)):
+            out = jnp.where(index == k, self.parts[k](re, **kw), out)
+        return out
 
 
 def _check_grid(where: str, axis: str, grid: np.ndarray | None) -> None:

@@ -28,7 +28,12 @@ from jaxtyping import Array, Float
 
 from vivjax.model import Model
 from vivjax.physics.damping import structural_damping_forces
-from vivjax.physics.hydrodynamics import added_mass_coefficient, morison_forces, segment_flow
+from vivjax.physics.hydrodynamics import (
+    added_mass_coefficient,
+    lift_forces,
+    morison_forces,
+    segment_flow,
+)
 from vivjax.physics.internal_flow import internal_flow_parts
 from vivjax.physics.node_mass import NodeMass
 from vivjax.physics.stencils import midpoints, node_differences, to_nodes
@@ -113,7 +118,7 @@ def external_loads(model: Model, t, r, v, lift_state):
     (:class:`vivjax.physics.node_mass.NodeMass`) and the segment flow."""
     flow, extras = segment_flow(model, t, r, v, lift_state)
     seg = gravity_buoyancy(model, extras["wet"]) + morison_forces(model, flow, extras)
-    seg = seg + model.lift_model.force(lift_state, flow)
+    seg = seg + lift_forces(model, lift_state, flow)
     sec, fl = model.section, model.fluid
     added = added_mass_coefficient(model, extras)
     mass = NodeMass(

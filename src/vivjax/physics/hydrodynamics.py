@@ -157,6 +157,15 @@ def morison_forces(model: Model, flow: SegmentFlow, extras) -> Float[Array, "seg
     return drag_n + drag_t + fk
 
 
+def lift_forces(model: Model, lift_state, flow: SegmentFlow) -> Float[Array, "segments 3"]:
+    """The lift model's force per segment (N), times ``model.lift_excitation`` where the
+    model has one (zero in the zones without excitation, config ``riser.zones``)."""
+    force = model.lift_model.force(lift_state, flow)
+    if model.lift_excitation is None:
+        return force
+    return model.lift_excitation[:, None] * force
+
+
 def added_mass_coefficient(model: Model, extras) -> Float[Array, " segments"]:
     """Normal added mass per segment: ma = rho CM A_o l0 f (kg); the matrix is
     ma (I - t t^T)."""

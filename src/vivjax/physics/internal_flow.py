@@ -2,7 +2,9 @@
 
 Contents of density rho_i flow from node 0 to node N at the volume rate Q, so the mass
 flux m' = rho_i Q is the same in every segment and the speed in segment j is
-U_j = Q / A_i,j. Around node i take a control volume containing half of each adjacent
+U_j = Q / A_i,j. Where zones hold contents of other densities (config ``riser.zones``),
+each segment's flux is m'_j = rho_i,j Q; the feed at node 0 and the outlet at node N take
+the flux of their end segment. Around node i take a control volume containing half of each adjacent
 segment (Reynolds transport theorem). The fluid there has velocity v + U t; the part
 m l0 dv/dt is the contents' own inertia, already in the node mass. What is left is the
 force of the fluid on the pipe:
@@ -43,7 +45,7 @@ def internal_flow_parts(model: Model, r, v):
     each end node."""
     sec = model.section
     fl = model.fluid
-    mdot = fl.density * fl.flow_rate
+    mdot = fl.density * fl.flow_rate  # a scalar, or per segment with zoned contents
     area = jnp.where(sec.inner_area > 0, sec.inner_area, 1.0)
     speed = jnp.where(sec.inner_area > 0, fl.flow_rate / area, 0.0)
     _, length, t = segment_geometry(r)
@@ -53,7 +55,11 @@ def internal_flow_parts(model: Model, r, v):
     feed = v[:1] + speed[:1, None] * t[:1]
     outlet = v[-1:] + speed[-1:, None] * t[-1:]
     inner = jnp.zeros((v.shape[0] - 2, 3), dtype=v.dtype)
-    ends = mdot * jnp.concatenate([feed, inner, -outlet])
+    if jnp.ndim(mdot) == 0:
+        ends = mdot * jnp.concatenate([feed, inner, -outlet])
+        return -mdot * flux, -mdot * sec.length[:, None] * tdot, ends
+    ends = jnp.concatenate([mdot[0] * feed, inner, -mdot[-1] * outlet])
+    mdot = mdot[:, None]
     return -mdot * flux, -mdot * sec.length[:, None] * tdot, ends
 
 

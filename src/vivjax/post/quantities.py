@@ -52,7 +52,7 @@ def section_results(model: Model, r, v, reaction_nodes):
     kn = _node_curvature(model, curvature)
     kseg = jnp.maximum(kn[1:], kn[:-1])
     axial = tw / sec.wall_area
-    bending = sec.youngs_modulus * kseg * 0.5 * sec.outer_diameter
+    bending = sec.youngs_modulus * kseg * 0.5 * sec.wall_diameter
     return dict(
         position=r,
         velocity=v,

@@ -35,7 +35,7 @@ import jax.numpy as jnp
 
 from vivjax.model import Model
 from vivjax.physics.dynamics import State, apply_constraints
-from vivjax.physics.hydrodynamics import morison_forces, segment_flow
+from vivjax.physics.hydrodynamics import lift_forces, morison_forces, segment_flow
 from vivjax.post.quantities import section_results
 
 
@@ -135,7 +135,7 @@ def case_responses(
 
         def force(t, x, u, w):
             flow, extras = segment_flow(model, t, x, u)
-            return morison_forces(model, flow, extras) + model.lift_model.force(w, flow)
+            return morison_forces(model, flow, extras) + lift_forces(model, w, flow)
 
         f = jax.vmap(force)(ts, r, v, ys.lift)
         cd = jnp.sum(f * il_s, axis=-1) / q

@@ -203,7 +203,8 @@ def build_problem(
         modes = solve_modes(_modes_model(model), r, count=3 * model.n_nodes) if f_cap > 0 else None
     l0 = np.asarray(sec.length)
     mass = (
-        np.asarray(sec.mass_per_length) + float(model.fluid.density) * np.asarray(sec.inner_area)
+        np.asarray(sec.mass_per_length)
+        + np.asarray(model.fluid.density) * np.asarray(sec.inner_area)
     ) * l0
     added_unit = float(model.environment.water_density) * np.asarray(sec.outer_area) * l0 * wet
     seg = Segments(
