@@ -527,7 +527,6 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
             riser,
             key,
             coefficient_checked(key),
-            hyd_c[key],
             lambda spec, k: zone_coefficient(key, spec, k),
             props.zone,
         )
