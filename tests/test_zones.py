@@ -472,3 +472,27 @@ def test_zone_coefficient_file_error_names_the_zone():
         model_from(text)
     line = str(err.value)
     assert "\n" not in line and line.startswith("riser.zones.0.drag_normal = 'no_such.csv'")
+
+
+def test_a_sweep_over_zone_values_batches(tmp_path):
+    from vivjax.sweep.config import parse_sweep
+    from vivjax.sweep.run import make_plan
+
+    (tmp_path / "base.toml").write_text(straked("strouhal", STRAKE_ZONE))
+    text = """
+[sweep]
+base = "base.toml"
+[[sweep.parameters]]
+key = "riser.zones.0.drag_normal"
+values = [1.2, 1.8]
+[[sweep.parameters]]
+key = "riser.zones.0.hydrodynamic_diameter"
+values = [0.25, 0.3]
+"""
+    _, built = make_plan(parse_sweep(text, "toml", tmp_path, "sweep.toml"))
+    got = [
+        (float(m.hydrodynamics.drag_normal.parts[1].value), float(m.section.outer_diameter[-1]))
+        for _, m, _ in built
+    ]
+    assert got == [(1.2, 0.25), (1.2, 0.3), (1.8, 0.25), (1.8, 0.3)]
+    assert all(float(m.section.outer_diameter[0]) == D for _, m, _ in built)
