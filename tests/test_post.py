@@ -1,6 +1,8 @@
 """``vivjax post``: POST.h5 layout and units, envelopes against the result file, load-case
 combination, the critical location, fatigue-config errors as one line, hot spots at clamps."""
 
+import re
+
 import h5py
 import jax.numpy as jnp
 import numpy as np
@@ -289,3 +291,37 @@ def test_docs_hold_the_fatigue_reference():
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "post.md").read_text()
     assert fatigue_markdown() in doc, "regenerate docs/post.md from fatigue_markdown()"
+
+
+def _zoned(tmp_path, zone: str):
+    """The beam in current with a zone over its middle two segments, run for 0.4 s."""
+    text = beam_in_current().replace("duration = 2.0", "duration = 0.4")
+    length = float(re.search(r"^length = (.+)$", text, re.M).group(1))
+    zone = f"[[riser.zones]]\nstart = {length / 3!r}\nend = {2 * length / 3!r}\n{zone}"
+    cfg = tmp_path / "zoned.toml"
+    cfg.write_text(text + zone)
+    result = tmp_path / "zoned.h5"
+    assert main(["run", str(cfg), "-o", str(result), "--no-progress"]) == 0
+    fcfg = tmp_path / "fatigue.toml"
+    fcfg.write_text(FATIGUE)
+    return result, fcfg
+
+
+def test_buoyancy_zone_keeps_the_pipe_wall_in_the_stresses(tmp_path):
+    """A buoyancy module (a larger hydrodynamic diameter) does not thicken the pipe wall
+    that carries the stresses: the fatigue thickness is the pipe's (0.05 - 0.03) / 2."""
+    result, fcfg = _zoned(tmp_path, "hydrodynamic_diameter = 0.12\nmass_per_length = 1.0\n")
+    post = tmp_path / "zoned.post.h5"
+    assert main(["post", str(result), "--fatigue", str(fcfg), "-o", str(post), "--no-plots"]) == 0
+    with h5py.File(post) as f:
+        np.testing.assert_allclose(f["fatigue/thickness"][()], 0.01, rtol=1e-12)
+
+
+def test_a_wall_that_changes_along_the_riser_is_refused_in_one_line(tmp_path, capsys):
+    result, fcfg = _zoned(tmp_path, "outer_diameter = 0.06\ninner_diameter = 0.03\n")
+    capsys.readouterr()
+    out = tmp_path / "x.post.h5"
+    assert main(["post", str(result), "--fatigue", str(fcfg), "-o", str(out), "--no-plots"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "the pipe wall changes along the riser (outer diameter 0.05 to 0.06 m" in line
+    assert not out.exists()

@@ -276,3 +276,50 @@ def test_added_mass_table_at_the_response_amplitude(string):
     omega = math.sqrt(stiffness / quad(mass, 0, L, epsrel=1e-12)[0])
     assert pred.response["omega"][0] < 2 * math.pi * pred.frequency_rest[0]
     assert pred.response["omega"][0] == pytest.approx(omega, rel=2e-3)
+
+
+def string_amplitude_with_strakes(strake_end: float):
+    """A / D of mode 1 when the string carries strakes over s < strake_end: no power in
+    there, only the still-water damping (Venugopal, docs/viv.md) of its motion."""
+    omega = 2 * math.pi * F1
+    fhat = F1 * D / U
+    re_w = omega * D**2 / NU
+
+    def p(s, amp):
+        phi = math.sin(math.pi * s / L)
+        a, v = amp * phi / D, omega * amp * phi
+        ce = synthetic_ce(a, fhat)
+        if s < strake_end and ce > 0:
+            r_sw = (
+                0.5
+                * omega
+                * math.pi
+                * RHO
+                * D**2
+                * (2 * math.sqrt(2) / math.sqrt(re_w) + 0.25 * a**2)
+            )
+            return -0.5 * r_sw * v**2
+        return 0.25 * RHO * D * U**2 * ce * v
+
+    def g(amp):
+        fluid = sum(
+            quad(p, lo, hi, args=(amp,), limit=200, epsabs=0, epsrel=1e-10)[0]
+            for lo, hi in ((0, strake_end), (strake_end, L))
+        )
+        return (fluid - ZETA * omega**3 * amp**2 * M_TOTAL * L / 2) / amp
+
+    return brentq(g, 1e-6 * D, 1.4 * D, xtol=1e-14) / D
+
+
+@pytest.mark.slow
+def test_strake_zone_takes_no_power_from_the_flow():
+    """Strakes over the lower quarter of the string: the amplitude is the balance with no
+    input there; strakes over all of it: no response."""
+    quarter = CONFIG + f'[[riser.zones]]\nstart = 0.0\nend = {L0 / 4!r}\nlift_model = "none"\n'
+    out = run_statics(parse_config(quarter))
+    pred = predict_viv(out.model, out.solution.position)
+    ad = pred.response["amplitude"][0] / D
+    assert ad == pytest.approx(string_amplitude_with_strakes(L / 4), rel=1e-2)
+    whole = CONFIG + f'[[riser.zones]]\nstart = 0.0\nend = {L0!r}\nlift_model = "none"\n'
+    out = run_statics(parse_config(whole))
+    assert len(predict_viv(out.model, out.solution.position).modes) == 0

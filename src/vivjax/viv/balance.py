@@ -12,7 +12,8 @@ forced tests and of :class:`vivjax.physics.lift.ResponseLift`):
                + C_sw a^2),   Re_w = omega D^2 / nu,  C_sw = 0.25     (still water)
     p_f(s)   = p_Ce      where U > 0: input where Ce > 0 (the excitation zone), the
                          fluid damping of the motion where Ce < 0
-             = -p_sw     where U = 0 (still water; the fluid damping counted once)
+             = -p_sw     where U = 0 (still water; the fluid damping counted once), and
+                         on a segment the flow cannot excite (a strake zone) where Ce > 0
     P_s      = zeta omega^3 A^2 M_n      (structural damping, modal ratio zeta)
 
 and the balance is G(A) = (sum_j p_f,j l_j - P_s) / A = 0 (l_j the wetted unstretched
@@ -46,7 +47,9 @@ class Segments(eqx.Module):
 
     ``speed`` U (m/s) is the incoming normal current speed at full current; ``length`` the
     wetted unstretched length (m); ``mass`` the structure and contents (kg per segment),
-    ``added_mass_unit`` rho A_o l0 f (kg per segment and unit Ca); ``ca_rest`` Ca_0.
+    ``added_mass_unit`` rho A_o l0 f (kg per segment and unit Ca); ``ca_rest`` Ca_0;
+    ``excited`` 1 where the flow can excite the segment, 0 on a strake zone's
+    (``Model.lift_excitation``).
     """
 
     speed: Float[Array, " segments"]
@@ -60,6 +63,7 @@ class Segments(eqx.Module):
     viscosity: Float[Array, ""]
     roughness: Float[Array, ""]
     turbulence_intensity: Float[Array, ""]
+    excited: Float[Array, " segments"] | None = None
 
 
 class ModeShapes(eqx.Module):
@@ -156,8 +160,10 @@ def powers(seg: Segments, phi, phi2, stiffness, omega0, coef, amplitude, setting
     )
     p_sw = 0.5 * r_sw * v**2 * seg.length
     moving = u > 0
-    zone = moving & (ce > 0)
-    p_f = jnp.where(moving, p_ce, -p_sw)
+    excited = True if seg.excited is None else seg.excited > 0
+    zone = moving & (ce > 0) & excited
+    # a strake zone has no power in: where Ce > 0 its motion is damped as in still water
+    p_f = jnp.where(moving & (zone | (ce <= 0)), p_ce, -p_sw)
     ca = added_mass_coefficient(coef, seg, ad, fhat)
     p_s = coef.damping_ratio * omega**3 * amplitude**2 * modal_mass(seg, phi2, ca)
     return dict(

@@ -225,7 +225,7 @@ def viv_from_args(args) -> int:
     from vivjax.io.build import input_files
     from vivjax.io.files import claim_output
     from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
+    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, WallChangesError, predict_viv
 
     config_path, config = _config(args)
     fatigue = load_fatigue_config(args.fatigue) if args.fatigue else None
@@ -241,13 +241,16 @@ def viv_from_args(args) -> int:
     inputs = [config.source, *input_files(config), args.fatigue]
     with claim_output(out, inputs) as out:
         outcome = pipeline.run_statics(config)
-        pred = predict_viv(
-            outcome.model,
-            outcome.solution.position,
-            structural_damping_ratio=zeta,
-            fatigue=fatigue,
-            competition=args.competition,
-        )
+        try:
+            pred = predict_viv(
+                outcome.model,
+                outcome.solution.position,
+                structural_damping_ratio=zeta,
+                fatigue=fatigue,
+                competition=args.competition,
+            )
+        except WallChangesError as err:
+            raise ConfigError(f"riser.zones: {err}") from None
         write_viv(out, pred, config.text)
     for line in summary_lines(pred):
         print(line)

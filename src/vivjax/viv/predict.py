@@ -37,6 +37,10 @@ CROSS_FLOW_SHARE = 0.4
 DEFAULT_CUTOFF = 0.7
 
 
+class WallChangesError(ValueError):
+    """The stresses around the section need one pipe wall for the whole riser."""
+
+
 def _unit(v, fallback):
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.where(n > 1e-12, v / np.where(n > 1e-12, n, 1.0), fallback)
@@ -198,6 +202,8 @@ def build_problem(
     sec = model.section
     d = np.asarray(sec.outer_diameter)
     u, e, incl, wet, ca0 = _segment_flow(model, r)
+    lift_excitation = getattr(model, "lift_excitation", None)
+    excited = None if lift_excitation is None else (np.asarray(lift_excitation) > 0) * 1.0
     if modes is None:
         f_cap = band[1] * u.max() / d.min() if u.max() > 0 and np.isfinite(band[1]) else 0.0
         modes = solve_modes(_modes_model(model), r, count=3 * model.n_nodes) if f_cap > 0 else None
@@ -219,14 +225,23 @@ def build_problem(
         viscosity=model.environment.kinematic_viscosity,
         roughness=model.hydrodynamics.roughness,
         turbulence_intensity=model.hydrodynamics.turbulence_intensity,
+        excited=None if excited is None else jnp.asarray(excited),
     )
     ca = model.hydrodynamics.added_mass_normal
     if ca_iterations is None:
         axes = getattr(ca, "axes", ())
         ca_iterations = 10 if ("amplitude_ratio" in axes or "frequency_ratio" in axes) else 1
 
-    od = float(np.max(d))
-    wall = 0.5 * (od - float(np.max(np.asarray(sec.inner_diameter))))
+    ods = np.broadcast_to(np.asarray(sec.wall_diameter, float), d.shape)
+    ids = np.broadcast_to(np.asarray(sec.inner_diameter, float), d.shape)
+    if np.ptp(ods) > 1e-12 * ods.max() or np.ptp(ids) > 1e-12 * max(ids.max(), 1.0):
+        raise WallChangesError(
+            f"the pipe wall changes along the riser (outer diameter {ods.min():g} to "
+            f"{ods.max():g} m, inner {ids.min():g} to {ids.max():g} m); the stresses around "
+            "the section need one wall for the whole riser"
+        )
+    od = float(ods[0])  # the pipe wall, not a buoyancy module's diameter
+    wall = 0.5 * (od - float(ids[0]))
     corrosion = fatigue.corrosion_allowance if fatigue is not None else 0.0
     n_points = fatigue.n_points if fatigue is not None else 16
     section = pipe_section(od, wall, corrosion)
@@ -240,6 +255,8 @@ def build_problem(
         moving = u > 0
         fhat_all = np.where(moving, freq[:, None] * d / np.where(moving, u, 1.0), np.inf)
         inside_all = moving & (fhat_all >= band[0]) & (fhat_all <= band[1])
+        if excited is not None:
+            inside_all = inside_all & (excited > 0)
         q = np.where(inside_all, fhat_all, band[0])
         ce0_all = np.asarray(
             ce(np.zeros(q.shape), amplitude_ratio=np.zeros(q.shape), frequency_ratio=q)
