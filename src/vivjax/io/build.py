@@ -41,6 +41,8 @@ from vivjax.model import (
 from vivjax.physics.builtin_tables import builtin_table_names, excitation_table
 from vivjax.physics.coefficients import COEFFICIENT_KEYS, CoefficientTable, aspect_ratio_factor
 from vivjax.physics.current import DepthProfileCurrent, NoCurrent
+from vivjax.physics.irregular_waves import SPECTRA as IRREGULAR_SPECTRA
+from vivjax.physics.irregular_waves import make_irregular_waves
 from vivjax.physics.lift import (
     NoLift,
     RecordLift,
@@ -343,15 +345,30 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         waves = NoWaves()
     else:
         try:
-            waves = make_waves(
-                w["theory"],
-                w["height"],
-                w["period"],
-                w["heading_deg"],
-                env_c["water_depth"],
-                env_c["gravity"],
-                w["ramp"],
-            )
+            if w["theory"] in IRREGULAR_SPECTRA:
+                waves = make_irregular_waves(
+                    w["theory"],
+                    w["significant_height"],
+                    w["peak_period"],
+                    w["heading_deg"],
+                    env_c["water_depth"],
+                    env_c["gravity"],
+                    gamma=w["gamma"],
+                    spreading_exponent=w["spreading_exponent"],
+                    components=w["components"],
+                    seed=w["seed"],
+                    ramp=w["ramp"],
+                )
+            else:
+                waves = make_waves(
+                    w["theory"],
+                    w["height"],
+                    w["period"],
+                    w["heading_deg"],
+                    env_c["water_depth"],
+                    env_c["gravity"],
+                    w["ramp"],
+                )
         except ValueError as err:
             raise ConfigError(f"environment.waves: {err}") from None
     environment = Environment(

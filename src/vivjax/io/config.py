@@ -20,6 +20,13 @@ import numpy as np
 from vivjax.io.schema import REQUIRED, ConfigError, Key, parse_text, read_config_file, validate
 from vivjax.io.schema import positive as _pos
 from vivjax.io.schema import schema_markdown as _schema_markdown
+from vivjax.physics.irregular_waves import (
+    DEFAULT_COMPONENTS,
+    GAMMA_RANGE,
+    MAX_COMPONENTS,
+    MAX_SPREADING_EXPONENT,
+)
+from vivjax.physics.irregular_waves import SPECTRA as IRREGULAR_THEORIES
 
 __all__ = [
     "SCHEMA",
@@ -103,10 +110,59 @@ SCHEMA: dict = {
             "friction_velocity": _pos("speed below which friction is smoothed", "m/s", 0.01),
         },
         "waves": {
-            "theory": Key("str", "none", "", "wave theory", choices=("none", "airy", "stokes2")),
-            "height": _pos("wave height, crest to trough", "m", 0.0, False),
-            "period": _pos("wave period", "s", 10.0),
-            "heading_deg": Key("float", 0.0, "deg", "direction the waves travel towards"),
+            "theory": Key(
+                "str",
+                "none",
+                "",
+                "wave theory: regular (`airy`, `stokes2`) or an irregular sea of random-phase "
+                "linear components from a spectrum (`jonswap`, `pierson_moskowitz`; "
+                "docs/waves.md#irregular-seas)",
+                choices=("none", "airy", "stokes2", *IRREGULAR_THEORIES),
+            ),
+            "height": _pos("regular: wave height, crest to trough", "m", 0.0, False),
+            "period": _pos("regular: wave period", "s", 10.0),
+            "heading_deg": Key(
+                "float", 0.0, "deg", "direction the waves travel towards (irregular: the mean)"
+            ),
+            "significant_height": _pos(
+                "irregular: significant wave height Hs = 4 sqrt(m0)", "m", None
+            ),
+            "peak_period": _pos("irregular: spectral peak period Tp", "s", None),
+            "gamma": Key(
+                "float",
+                None,
+                "",
+                "jonswap: peak enhancement factor (default: DNV-RP-C205's rule from "
+                "Tp / sqrt(Hs), 1 to 5; pierson_moskowitz is gamma = 1)",
+                minimum=GAMMA_RANGE[0],
+                maximum=GAMMA_RANGE[1],
+            ),
+            "spreading_exponent": Key(
+                "float",
+                None,
+                "",
+                "irregular: exponent n of the cos^n directional spreading about heading_deg "
+                "(default: long-crested)",
+                minimum=0.0,
+                exclusive_minimum=True,
+                maximum=MAX_SPREADING_EXPONENT,
+            ),
+            "components": Key(
+                "int",
+                DEFAULT_COMPONENTS,
+                "",
+                "irregular: number of wave components, in equal frequency bins over 0.5 to 5 "
+                "times the peak frequency, each at a random place in its bin",
+                minimum=1,
+                maximum=MAX_COMPONENTS,
+            ),
+            "seed": Key(
+                "int",
+                0,
+                "",
+                "irregular: PRNG seed of the components' phases, frequencies and directions",
+                minimum=0,
+            ),
             "ramp": _pos(
                 "duration of the smooth start-up ramp of the wave kinematics (0: "
                 "none; the statics at t = 0 then see the waves' kinematics at t = 0)",
@@ -403,12 +459,7 @@ def _cross_checks(cfg: dict, add) -> None:
     lift = cfg["hydrodynamics"]["lift_model"]
     if lift["model"] == "record" and lift["record"] is None:
         add("hydrodynamics.lift_model.record: required when model = 'record'")
-    waves = env["waves"]
-    if waves["theory"] != "none" and waves["height"] <= 0:
-        add(
-            f"environment.waves.height = {waves['height']!r}: must be > 0 for theory = "
-            f"{waves['theory']!r}"
-        )
+    _wave_checks(env["waves"], add)
     sim = cfg["simulation"]
     if sim["output_interval"] > sim["duration"]:
         add(
@@ -421,6 +472,35 @@ def _cross_checks(cfg: dict, add) -> None:
             f"simulation.output_interval = {sim['output_interval']!r}; allowed at most "
             f"{MAX_OUTPUTS} (a longer output_interval or a shorter duration)"
         )
+
+
+def _wave_checks(waves: dict, add) -> None:
+    """The keys each wave theory needs and the keys it does not take."""
+    theory = waves["theory"]
+    irregular_keys = ("significant_height", "peak_period", "gamma", "spreading_exponent")
+    if theory in ("airy", "stokes2") and waves["height"] <= 0:
+        add(f"environment.waves.height = {waves['height']!r}: must be > 0 for theory = {theory!r}")
+    if theory in IRREGULAR_THEORIES:
+        for key in ("significant_height", "peak_period"):
+            if waves[key] is None:
+                add(f"environment.waves.{key}: required when theory = {theory!r}")
+        if waves["height"] != 0.0:
+            add(
+                f"environment.waves.height = {waves['height']!r}: not used by theory = "
+                f"{theory!r}; give significant_height (and peak_period) instead"
+            )
+        if theory == "pierson_moskowitz" and waves["gamma"] not in (None, 1.0):
+            add(
+                f"environment.waves.gamma = {waves['gamma']!r}: pierson_moskowitz has gamma = 1; "
+                "use theory = 'jonswap' for another gamma"
+            )
+    elif theory != "none":
+        for key in irregular_keys:
+            if waves[key] is not None:
+                add(
+                    f"environment.waves.{key} = {waves[key]!r}: only for theory = 'jonswap' or "
+                    f"'pierson_moskowitz', not {theory!r}"
+                )
 
 
 def _percent(x: float) -> str:

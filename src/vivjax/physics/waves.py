@@ -156,6 +156,20 @@ def wavenumber(
     return x / depth
 
 
+def _linear_ratios(k: Array, depth: Array, z: Array) -> tuple[Array, Array]:
+    """cosh(ks)/sinh(kd) and sinh(ks)/sinh(kd), s = z + d, for -d <= z <= eta (small).
+
+    Written with exponentials of arguments <= k eta, so nothing overflows in deep water;
+    expm1 keeps shallow water (small k d, k s) accurate.
+    """
+    s = z + depth
+    one_minus_q = -jnp.expm1(-2.0 * k * depth)  # 1 - e^{-2kd}
+    e1 = jnp.exp(k * z)
+    c1 = e1 * (1.0 + jnp.exp(-2.0 * k * s)) / one_minus_q
+    s1 = e1 * -jnp.expm1(-2.0 * k * s) / one_minus_q
+    return c1, s1
+
+
 def _depth_ratios(k: Array, depth: Array, z: Array) -> tuple[Array, Array, Array, Array]:
     """cosh(ks)/sinh(kd), sinh(ks)/sinh(kd), cosh(2ks)/sinh^4(kd), sinh(2ks)/sinh^4(kd).
 
@@ -164,9 +178,7 @@ def _depth_ratios(k: Array, depth: Array, z: Array) -> tuple[Array, Array, Array
     """
     s = z + depth
     one_minus_q = -jnp.expm1(-2.0 * k * depth)  # 1 - e^{-2kd}
-    e1 = jnp.exp(k * z)
-    c1 = e1 * (1.0 + jnp.exp(-2.0 * k * s)) / one_minus_q
-    s1 = e1 * -jnp.expm1(-2.0 * k * s) / one_minus_q
+    c1, s1 = _linear_ratios(k, depth, z)
     e2 = 8.0 * jnp.exp(2.0 * k * (z - depth)) / one_minus_q**4
     c2 = e2 * (1.0 + jnp.exp(-4.0 * k * s))
     s2 = e2 * -jnp.expm1(-4.0 * k * s)
