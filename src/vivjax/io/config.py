@@ -132,8 +132,8 @@ SCHEMA: dict = {
                 "float",
                 None,
                 "",
-                "jonswap: peak enhancement factor (default: DNV-RP-C205's rule from "
-                "Tp / sqrt(Hs), 1 to 5; pierson_moskowitz is gamma = 1)",
+                "jonswap: peak enhancement factor, 1 to 7 (default: DNV-RP-C205's rule "
+                "from Tp / sqrt(Hs), 1 to 5; pierson_moskowitz is gamma = 1)",
                 minimum=GAMMA_RANGE[0],
                 maximum=GAMMA_RANGE[1],
             ),
@@ -141,8 +141,8 @@ SCHEMA: dict = {
                 "float",
                 None,
                 "",
-                "irregular: exponent n of the cos^n directional spreading about heading_deg "
-                "(default: long-crested)",
+                "irregular: exponent n of the cos^n directional spreading about heading_deg, "
+                "0 < n <= 1000 (default: long-crested)",
                 minimum=0.0,
                 exclusive_minimum=True,
                 maximum=MAX_SPREADING_EXPONENT,
@@ -151,8 +151,8 @@ SCHEMA: dict = {
                 "int",
                 DEFAULT_COMPONENTS,
                 "",
-                "irregular: number of wave components, in equal frequency bins over 0.5 to 5 "
-                "times the peak frequency, each at a random place in its bin",
+                "irregular: number of wave components (1 to 10000), in equal frequency bins "
+                "over 0.5 to 5 times the peak frequency, each at a random place in its bin",
                 minimum=1,
                 maximum=MAX_COMPONENTS,
             ),

@@ -7,7 +7,8 @@
   fluctuating drag models with their per-segment states),
   :mod:`~vivjax.physics.internal_flow` (a steady flow of contents), seabed contact and
   supports in :mod:`~vivjax.physics.dynamics`.
-- The environment: :mod:`~vivjax.physics.current`, :mod:`~vivjax.physics.waves`,
+- The environment: :mod:`~vivjax.physics.current`, :mod:`~vivjax.physics.waves` (regular),
+  :mod:`~vivjax.physics.irregular_waves` (spectra, random seas),
   :mod:`~vivjax.physics.motion` (prescribed end motion).
 - Coefficients: :mod:`~vivjax.physics.coefficients` (constant and tabulated CD, CL, CM, St,
   CD'), :mod:`~vivjax.physics.interpolation` (their kernels),
@@ -16,8 +17,8 @@
   (:mod:`~vivjax.physics.node_mass`) and the right-hand side; :mod:`~vivjax.physics.stencils`:
   node-to-segment sums.
 
-Imports: the leaf modules (current, waves, motion, lift, coefficients, interpolation,
-stencils, node_mass) import nothing from vivjax but each other; the force terms and
+Imports: the leaf modules (current, waves, irregular_waves, motion, lift, coefficients,
+interpolation, stencils, node_mass) import nothing from vivjax but each other; the force terms and
 dynamics import :mod:`vivjax.model`. Nothing here imports solvers, io, post or calibration.
 Importing this package imports none of its modules.
 """

@@ -1,7 +1,8 @@
 r"""Irregular seas: JONSWAP and Pierson-Moskowitz spectra, random-phase linear waves.
 
-Conventions as :mod:`vivjax.physics.waves`: SI units, z up, z = 0 the mean water surface,
-seabed at z = -d, headings in rad from +x towards +y (the direction the waves travel to).
+Sources: docs/references.md#irregular-seas. Conventions as :mod:`vivjax.physics.waves`:
+SI units, z up, z = 0 the mean water surface, seabed at z = -d, headings in rad from +x
+towards +y (the direction the waves travel to).
 
 Spectra
 -------
