@@ -128,10 +128,11 @@ DEFAULT_COMPONENTS = 200
 #: the most components :func:`make_irregular_waves` accepts (the kinematics cost grows with
 #: points times components)
 MAX_COMPONENTS = 10_000
-#: the largest spreading exponent n accepted: cos^n is then within 0.03 rad of the heading
-#: and the sampling grid (:data:`_SPREAD_GRID` points over pi) still resolves it
+#: the largest spreading exponent n accepted: the spread of cos^n about the heading is then
+#: 0.03 rad (standard deviation about 1 / sqrt(n)), still resolved by the sampling grid
+#: (:data:`_SPREAD_GRID` points over pi)
 MAX_SPREADING_EXPONENT = 1000.0
-#: gamma's range accepted (Hasselmann et al. 1973 report 1 to 7 in the JONSWAP data)
+#: gamma's range accepted, the range usually quoted for JONSWAP seas (docs/references.md)
 GAMMA_RANGE = (1.0, 7.0)
 
 _SIGMA_BELOW, _SIGMA_ABOVE = 0.07, 0.09
