@@ -126,14 +126,37 @@ class Boundary(eqx.Module):
             )
 
 
+class Soil(eqx.Module):
+    """Non-linear vertical soil of the hyperbolic model of Randolph and Quiggin (2009)
+    (docs/seabed.md): undrained shear strength s_u(z) = ``shear_strength`` +
+    ``strength_gradient`` z (Pa, z the penetration), bearing factor
+    N_c = ``bearing_a`` (z/D)^``bearing_b``, normalised maximum stiffness K_max
+    (``max_stiffness``) and suction ratio f_suc (``suction_ratio``)."""
+
+    shear_strength: Float[Array, ""]
+    strength_gradient: Float[Array, ""]
+    max_stiffness: Float[Array, ""]
+    bearing_a: Float[Array, ""]
+    bearing_b: Float[Array, ""]
+    suction_ratio: Float[Array, ""]
+
+
 class Seabed(eqx.Module):
-    """Flat seabed at z = -water_depth: normal spring-damper per unit contact length and a
-    regularised Coulomb friction, smooth below ``friction_velocity`` (m/s)."""
+    """Seabed plane through (0, 0, -water_depth) with upward unit ``normal`` (None: flat,
+    the normal +z): a normal spring-damper per unit contact length (or the non-linear
+    ``soil``, None: linear) and a regularised Coulomb friction, smooth below
+    ``friction_velocity`` (m/s), with coefficient ``friction`` (lateral, and axial unless
+    ``friction_axial`` is given). The None fields are the pytree's structure: the forces
+    skip what they switch off (docs/seabed.md). With a soil, ``stiffness`` is the bound
+    :func:`vivjax.physics.seabed.soil_stiffness_bound` (for the step bounds only)."""
 
     stiffness: Float[Array, ""]
     damping: Float[Array, ""]
     friction: Float[Array, ""]
     friction_velocity: Float[Array, ""]
+    friction_axial: Float[Array, ""] | None = None
+    normal: Float[Array, " 3"] | None = None
+    soil: Soil | None = None
 
 
 class Environment(eqx.Module):

@@ -36,6 +36,7 @@ from vivjax.model import (
     Model,
     Seabed,
     Section,
+    Soil,
     StructuralDamping,
 )
 from vivjax.physics.builtin_tables import builtin_table_names, excitation_table
@@ -52,6 +53,7 @@ from vivjax.physics.lift import (
     record_shifts,
 )
 from vivjax.physics.motion import HarmonicMotion, NoMotion, TableMotion
+from vivjax.physics.seabed import slope_normal, soil_stiffness_bound
 from vivjax.physics.structure import joint_stiffness
 from vivjax.physics.waves import NoWaves, make_waves
 
@@ -135,6 +137,40 @@ def _read_motion_table(
         line = rows[1 + steps[0] + 1][0]
         raise ConfigError(f"{name}: line {line}: t must be strictly increasing")
     return data[:, 0], data[:, 1:]
+
+
+def _seabed(sb: dict, diameter: float) -> Seabed:
+    """The seabed of the config table ``environment.seabed`` (docs/seabed.md): the
+    optional parts (axial friction, slope, soil) stay None where they are off, so that a
+    flat, linear, isotropic seabed computes what it always did."""
+    lateral = sb["friction"] if sb["friction_lateral"] is None else sb["friction_lateral"]
+    axial = sb["friction"] if sb["friction_axial"] is None else sb["friction_axial"]
+    normal = None
+    if sb["slope_deg"] != 0.0:
+        normal = slope_normal(
+            _f(np.radians(sb["slope_deg"])), _f(np.radians(sb["slope_direction_deg"]))
+        )
+    soil, stiffness = None, sb["stiffness"]
+    if sb["model"] == "soil":
+        c = sb["soil"]
+        soil = Soil(
+            shear_strength=_f(c["shear_strength"]),
+            strength_gradient=_f(c["strength_gradient"]),
+            max_stiffness=_f(c["max_stiffness"]),
+            bearing_a=_f(c["bearing_a"]),
+            bearing_b=_f(c["bearing_b"]),
+            suction_ratio=_f(c["suction_ratio"]),
+        )
+        stiffness = float(soil_stiffness_bound(soil, diameter))
+    return Seabed(
+        stiffness=_f(stiffness),
+        damping=_f(sb["damping"]),
+        friction=_f(lateral),
+        friction_velocity=_f(sb["friction_velocity"]),
+        friction_axial=None if axial == lateral else _f(axial),
+        normal=normal,
+        soil=soil,
+    )
 
 
 def _motion(end_cfg, key, base_dir: Path):
@@ -361,12 +397,7 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
         gravity=_f(env_c["gravity"]),
         current=_current(env_c["current"]),
         waves=waves,
-        seabed=Seabed(
-            stiffness=_f(sb["stiffness"]),
-            damping=_f(sb["damping"]),
-            friction=_f(sb["friction"]),
-            friction_velocity=_f(sb["friction_velocity"]),
-        ),
+        seabed=_seabed(sb, float(np.max(np.asarray(section.outer_diameter)))),
     )
 
     def coefficient(key):

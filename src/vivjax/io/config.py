@@ -73,7 +73,9 @@ END_SCHEMA = {
 SCHEMA: dict = {
     "description": Key("str", "", "", "a one-line description of the model (figure titles)"),
     "environment": {
-        "water_depth": _pos("depth of the flat seabed below the mean surface", "m", 2500.0),
+        "water_depth": _pos(
+            "depth of the seabed below the mean surface (at x = y = 0)", "m", 2500.0
+        ),
         "water_density": _pos("sea water density; 0 puts the riser in air", "kg/m3", 1025.0, False),
         "kinematic_viscosity": _pos("kinematic viscosity of the water", "m2/s", 1.0e-6),
         "gravity": _pos("acceleration of gravity", "m/s2", 9.81, False),
@@ -99,8 +101,66 @@ SCHEMA: dict = {
         "seabed": {
             "stiffness": _pos("normal stiffness per unit contact length", "N/m/m", 1.0e5, False),
             "damping": _pos("normal damping per unit contact length", "N s/m/m", 1.0e3, False),
+            "model": Key(
+                "str",
+                "linear",
+                "",
+                "normal law: `linear` (spring k delta) or `soil` (the non-linear hysteretic "
+                "soil of [environment.seabed.soil])",
+                choices=("linear", "soil"),
+            ),
             "friction": _pos("Coulomb friction coefficient", "", 0.0, False),
+            "friction_axial": _pos(
+                "friction coefficient along the riser (default: friction)", "", None, False
+            ),
+            "friction_lateral": _pos(
+                "friction coefficient across the riser (default: friction)", "", None, False
+            ),
             "friction_velocity": _pos("speed below which friction is smoothed", "m/s", 0.01),
+            "slope_deg": Key(
+                "float",
+                0.0,
+                "deg",
+                "slope of the seabed plane (0: flat); the plane passes through "
+                "(0, 0, -water_depth)",
+                minimum=0.0,
+                maximum=45.0,
+                exclusive_maximum=True,
+            ),
+            "slope_direction_deg": Key(
+                "float",
+                0.0,
+                "deg",
+                "horizontal direction the seabed rises towards, from +x towards +y",
+            ),
+            "soil": {
+                "shear_strength": _pos(
+                    "undrained shear strength s_u0 at the mudline (required for model = 'soil')",
+                    "Pa",
+                    None,
+                ),
+                "strength_gradient": _pos(
+                    "increase rho of the shear strength with penetration", "Pa/m", 0.0, False
+                ),
+                "max_stiffness": _pos("normalised maximum stiffness K_max", "", 200.0),
+                "bearing_a": _pos("bearing factor power law N_c = a (z/D)^b: a", "", 6.0),
+                "bearing_b": Key(
+                    "float",
+                    0.25,
+                    "",
+                    "bearing factor power law N_c = a (z/D)^b: b",
+                    minimum=0.0,
+                    maximum=1.0,
+                ),
+                "suction_ratio": Key(
+                    "float",
+                    0.7,
+                    "",
+                    "f_suc: largest suction over the penetration resistance",
+                    minimum=0.0,
+                    maximum=1.0,
+                ),
+            },
         },
         "waves": {
             "theory": Key("str", "none", "", "wave theory", choices=("none", "airy", "stokes2")),
@@ -333,14 +393,31 @@ def _cross_checks(cfg: dict, add) -> None:
             f"riser.inner_diameter = {riser['inner_diameter']!r}: must be less than "
             f"riser.outer_diameter = {riser['outer_diameter']!r}"
         )
-    seabed = -env["water_depth"]
+    sb = env["seabed"]
+    rise = np.tan(np.radians(sb["slope_deg"]))
+    heading = np.radians(sb["slope_direction_deg"])
+
+    def seabed_at(p):
+        return -env["water_depth"] + rise * (p[0] * np.cos(heading) + p[1] * np.sin(heading))
+
+    if sb["model"] == "soil" and sb["soil"]["shear_strength"] is None:
+        add(
+            "environment.seabed.soil.shear_strength: required when environment.seabed.model "
+            "= 'soil'"
+        )
     tol = 1e-9 * max(env["water_depth"], 1.0)
     for end in ("bottom", "top"):
         e = riser[end]
+        seabed = seabed_at(e["position"])
         if e["position"][2] < seabed - tol:
+            where = (
+                "z = -environment.water_depth"
+                if sb["slope_deg"] == 0
+                else "the sloping seabed's z below it"
+            )
             add(
                 f"riser.{end}.position = {e['position']}: z = {e['position'][2]:g} is below the "
-                f"seabed at z = -environment.water_depth = {seabed:g}"
+                f"seabed at {where} = {seabed:g}"
             )
         if e["condition"] == "clamped":
             if e["direction"] is None:
@@ -362,7 +439,11 @@ def _cross_checks(cfg: dict, add) -> None:
             f"riser.top.position = {riser['top']['position']}: the same point as "
             "riser.bottom.position; the ends of a riser must be apart"
         )
-    below = [e for e in ("bottom", "top") if riser[e]["position"][2] < seabed - tol]
+    below = [
+        e
+        for e in ("bottom", "top")
+        if riser[e]["position"][2] < seabed_at(riser[e]["position"]) - tol
+    ]
     strain = None if below else _chord_strain(riser)  # an end refused above: one line
     # the limit itself is allowed: a length written as chord / 1.01 rounds to just above it
     if strain is not None and strain > MAX_STRETCH_STRAIN * (1.0 + 1e-9):

@@ -31,16 +31,19 @@ from vivjax.physics.damping import structural_damping_forces
 from vivjax.physics.hydrodynamics import added_mass_coefficient, morison_forces, segment_flow
 from vivjax.physics.internal_flow import internal_flow_parts
 from vivjax.physics.node_mass import NodeMass
+from vivjax.physics.seabed import seabed_forces, soil_state_rate
 from vivjax.physics.stencils import midpoints, node_differences, to_nodes
 from vivjax.physics.structure import pressure_pulls, strain_energy, structural_pulls
 
 
 class State(eqx.Module):
-    """What diffrax integrates: node positions (m), velocities (m/s), lift states."""
+    """What diffrax integrates: node positions (m), velocities (m/s), lift states, and the
+    soil states of a soil seabed (:mod:`vivjax.physics.seabed`; None otherwise)."""
 
     position: Float[Array, "nodes 3"]
     velocity: Float[Array, "nodes 3"]
     lift: Float[Array, "segments n"]
+    soil: Float[Array, "nodes 2"] | None = None
 
 
 def prescribed_motion(model: Model, t):
@@ -81,26 +84,6 @@ def gravity_buoyancy(model: Model, wet) -> Float[Array, "segments 3"]:
     return jnp.stack([jnp.zeros_like(fz), jnp.zeros_like(fz), fz], axis=-1)
 
 
-def seabed_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
-    """Normal spring-damper per unit contact length and smooth Coulomb friction (N).
-
-    Penetration delta = -water_depth - z; contact length of a node = half its adjacent
-    segments. Normal force lambda (k delta - c v_z) for delta > 0; friction
-    -mu lambda k delta v_h / sqrt(|v_h|^2 + v_eps^2).
-    """
-    env = model.environment
-    sb = env.seabed
-    contact = to_nodes(model.section.length)
-    delta = -env.water_depth - r[:, 2]
-    touching = delta > 0
-    normal = contact * sb.stiffness * jnp.maximum(delta, 0.0)
-    fz = normal - jnp.where(touching, contact * sb.damping * v[:, 2], 0.0)
-    vh = v[:, :2]
-    reg = jnp.sqrt(jnp.sum(vh * vh, axis=-1) + sb.friction_velocity**2)
-    fh = -(sb.friction * normal / reg)[:, None] * vh
-    return jnp.concatenate([fh, fz[:, None]], axis=-1)
-
-
 def support_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
     """Linear springs and dampers per axis to fixed points (N)."""
     bnd = model.boundary
@@ -133,14 +116,15 @@ def external_forces(model: Model, t, r, v, lift_state):
     return to_nodes(seg) + model.boundary.point_loads, mass, flow
 
 
-def internal_parts(model: Model, r, v, at_rest: bool = False):
+def internal_parts(model: Model, r, v, at_rest: bool = False, soil=None):
     """:func:`internal_forces` by stencil: (segment pulls, segment loads, node forces), the
     node force being ``node_differences(pulls) + to_nodes(loads) + node forces``
     (:mod:`vivjax.physics.stencils`). The pulls add up the structure's, the pressure's and the
-    internal flow's, so that the right-hand side applies one stencil to all of them."""
+    internal flow's, so that the right-hand side applies one stencil to all of them.
+    ``soil``: the soil states (``State.soil``) of a soil seabed; None: its backbone."""
     damped = not at_rest and model.section.damped
     pulls = structural_pulls(model, r, v if damped else None) + pressure_pulls(model, r)
-    nodes = seabed_forces(model, r, v) + support_forces(model, r, v)
+    nodes = seabed_forces(model, r, v, soil) + support_forces(model, r, v)
     if not at_rest and model.structural_damping is not None:
         nodes = nodes + structural_damping_forces(model, v)
     loads = jnp.zeros_like(pulls)
@@ -163,14 +147,16 @@ def internal_forces(model: Model, r, v, at_rest: bool = False):
     return node_differences(pulls) + to_nodes(loads) + nodes
 
 
-def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False):
+def node_forces(
+    model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: bool = False, soil=None
+):
     """Total node forces (nodes, 3), node masses (:class:`vivjax.physics.node_mass.NodeMass`)
     and the segment flow: ``load_factor`` x :func:`external_forces` + :func:`internal_forces`,
     with the segment loads of both taken to the nodes in one stencil and all segment pulls
     in another (each stencil is a kernel of its own in the compiled step, and its
-    transpose another in reverse mode)."""
+    transpose another in reverse mode). ``soil``: as in :func:`internal_parts`."""
     seg, mass_matrix, flow = external_loads(model, t, r, v, lift_state)
-    pulls, loads, nodes = internal_parts(model, r, v, at_rest)
+    pulls, loads, nodes = internal_parts(model, r, v, at_rest, soil)
     forces = (
         to_nodes(load_factor * seg + loads)
         + node_differences(pulls)
@@ -180,12 +166,13 @@ def node_forces(model: Model, t, r, v, lift_state, load_factor=1.0, at_rest: boo
     return forces, mass_matrix, flow
 
 
-def accelerations(model: Model, t, r, v, lift_state, prescribed=None):
+def accelerations(model: Model, t, r, v, lift_state, prescribed=None, soil=None):
     """Node accelerations with the prescribed ones imposed, plus forces, mass and flow.
 
-    ``prescribed`` is the output of :func:`prescribed_motion` at t, if already computed.
+    ``prescribed`` is the output of :func:`prescribed_motion` at t, if already computed;
+    ``soil`` the soil states (``State.soil``) of a soil seabed.
     """
-    forces, mass, flow = node_forces(model, t, r, v, lift_state)
+    forces, mass, flow = node_forces(model, t, r, v, lift_state, soil=soil)
     _, _, ap = prescribed_motion(model, t) if prescribed is None else prescribed
     return jnp.where(model.boundary.fixed, ap, mass.solve(forces)), forces, mass, flow
 
@@ -200,13 +187,14 @@ def rates_and_flow(t, y: State, model: Model):
     """d(State)/dt and the segment flow it was computed with."""
     prescribed = prescribed_motion(model, t)
     r, v = apply_constraints(model, t, y.position, y.velocity, prescribed)
-    acc, _, _, flow = accelerations(model, t, r, v, y.lift, prescribed)
+    acc, _, _, flow = accelerations(model, t, r, v, y.lift, prescribed, y.soil)
     free = ~model.boundary.fixed
     vmid_acc = midpoints(acc)
     rates = State(
         position=jnp.where(free, v, 0.0),
         velocity=jnp.where(free, acc, 0.0),
         lift=model.lift_model.state_rate(y.lift, flow, vmid_acc),
+        soil=soil_state_rate(model, r, v, y.soil),
     )
     return rates, flow
 

@@ -97,6 +97,11 @@ class _Rates(eqx.Module):
 
 
 def _check(model: Model):
+    if model.environment.seabed.soil is not None:
+        raise ValueError(
+            "the IMEX solver does not carry the soil states of a soil seabed "
+            "(environment.seabed.model = 'soil'): use solver='verlet' or 'dopri5'"
+        )
     if model.section.tension_only:
         raise ValueError(
             "the IMEX solver does not handle tension-only sections "

@@ -28,6 +28,7 @@ from vivjax._precision import require_x64
 from vivjax.errors import RunError, UserError
 from vivjax.model import Model, check_switches
 from vivjax.physics.dynamics import State
+from vivjax.physics.seabed import initial_soil_state
 from vivjax.progress import progress_bar
 from vivjax.solvers.fixed_step import FIXED_STEP_SOLVERS, integrate_fixed_step, rhs_term
 from vivjax.solvers.imex import IMEXNewmark
@@ -103,12 +104,15 @@ def _failure_message(model, ys, n_good, ts, t0, solver, nsteps, max_steps, step)
 
 
 def initial_state(model: Model, position) -> State:
-    """A state at rest at ``position`` (nodes, 3) with the lift model's initial states."""
+    """A state at rest at ``position`` (nodes, 3) with the lift model's initial states
+    and, for a soil seabed, the soil states of a monotonic penetration to ``position``
+    (:func:`vivjax.physics.seabed.initial_soil_state`)."""
     position = jnp.asarray(position)
     return State(
         position=position,
         velocity=jnp.zeros_like(position),
         lift=model.lift_model.initial_state(model.n_segments),
+        soil=initial_soil_state(model, position),
     )
 
 
