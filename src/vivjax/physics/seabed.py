@@ -27,8 +27,8 @@ from jaxtyping import Array, Float
 from vivjax.model import Model, Seabed, Soil
 from vivjax.physics.stencils import to_nodes
 
-# penetration (as a fraction of the diameter) below which the power law is not evaluated
-_TINY = 1e-300
+# width (fraction of D) below z_m over which the backbone's slope term ramps out
+VIRGIN_RAMP = 1e-4
 
 
 def plane_normal(seabed: Seabed) -> Float[Array, " 3"]:
@@ -115,26 +115,32 @@ def soil_rates(soil: Soil, z, z_rate, state, d):
     """d(state)/dt of the soil state (nodes, 2) = (q, z_m): resistance per unit length (N/m)
     and maximum penetration (m), for penetration z and its rate z' (docs/seabed.md):
 
-        q' = z'+ [K_max/D w_U |w_U| / Delta + U_z (1 - w_U / Delta)]
+        q' = z'+ [K_max/D w_U |w_U| / Delta + U_z]
            - z'- [K_max/D w_L |w_L| / Delta + L_z (1 - w_L / Delta)],
         z_m' = z'+ [z >= z_m],
 
-    w_U = U - q, w_L = q - L, U_z = dP_b/dz on the virgin curve (z >= z_m, else 0),
+    w_U = U - q, w_L = q - L, U_z = dP_b/dz times a ramp from 1 at z >= z_m to 0 at
+    z = z_m - 1e-4 D (the virgin curve),
     L_z = -f_suc dP_b/dz; z'+ = max(z', 0), z'- = max(-z', 0). Out of contact (z <= 0)
     the state is frozen."""
     q, z_max = state[:, 0], state[:, 1]
     upper, lower, band = soil_bounds(soil, z, z_max, d)
     slope = backbone_slope(soil, z, d)
     virgin = z >= z_max
+    # the backbone's slope acts on the virgin curve, ramped in over 1e-4 D below z_m so
+    # that a z_m a step ahead of z (time discretisation) does not drop it
+    on_backbone = jnp.clip((z - z_max) / (VIRGIN_RAMP * d) + 1.0, 0.0, 1.0)
     k = soil.max_stiffness / d
-    w_u, w_l = upper - q, q - lower
+    # distances to the bounds, kept within the band (the rates stay bounded where the
+    # band is thin: at first contact)
+    w_u = jnp.clip(upper - q, -band, band)
+    w_l = jnp.clip(q - lower, -band, band)
     down = jnp.maximum(z_rate, 0.0)
     up = jnp.maximum(-z_rate, 0.0)
-    q_rate = down * (
-        k * w_u * jnp.abs(w_u) / band + jnp.where(virgin, slope, 0.0) * (1 - w_u / band)
-    )
+    q_rate = down * (k * w_u * jnp.abs(w_u) / band + on_backbone * slope)
     q_rate = q_rate - up * (
-        k * w_l * jnp.abs(w_l) / band - soil.suction_ratio * slope * (1 - w_l / band)
+        k * w_l * jnp.abs(w_l) / band
+        - soil.suction_ratio * slope * jnp.clip(1 - w_l / band, 0.0, 1.0)
     )
     touching = z > 0
     return jnp.stack(
