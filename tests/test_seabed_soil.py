@@ -245,7 +245,9 @@ def test_soil_cycle_suction_cap_hysteresis_and_independent_equations():
     scale = np_backbone(0.06, d, **SOIL)
     # the virgin leg follows the backbone (Heun in z, steps of 1e-5 D)
     first = np.arange(z.size) <= np.argmax(z >= 0.05)
-    np.testing.assert_allclose(q[first], np_backbone(z[first], d, **SOIL), rtol=0, atol=1e-4 * scale)
+    np.testing.assert_allclose(
+        q[first], np_backbone(z[first], d, **SOIL), rtol=0, atol=1e-4 * scale
+    )
     # numpy: the same equations, integrated by RK4 in penetration z along each later leg
     # from the backbone at z = 0.05, compared at the turning points
     y, turning, ref = np.array([np_backbone(0.05, d, **SOIL), 0.05]), [], []
