@@ -383,3 +383,60 @@ def test_bad_seabed_input_is_one_line(extra, slope, needle):
         parse_config(block_text(extra, slope=slope))
     msg = str(err.value)
     assert needle in msg and "\n" not in msg.strip()
+
+
+@pytest.mark.slow
+def test_interrupted_soil_run_resumes_to_the_same_file(tmp_path):
+    """The soil states travel in the run's checkpoint: a run stopped after one chunk and
+    resumed writes the uninterrupted run's file (a pipe on soil, pinned at both ends, in
+    a current ramped in across it)."""
+    import h5py
+
+    from vivjax import pipeline
+    from vivjax.io.config import parse_config
+
+    text = f"""
+[environment]
+water_depth = 100.0
+[environment.seabed]
+{soil_table()}
+[riser]
+length = 20.0
+segments = 6
+outer_diameter = 0.3
+inner_diameter = 0.25
+bending_stiffness = 1.0e4
+[riser.bottom]
+position = [0.0, 0.0, -100.0]
+[riser.top]
+position = [20.0, 0.0, -100.0]
+[environment.current]
+profile = "uniform"
+surface_speed = 2.0
+heading_deg = 90.0
+ramp = 0.1
+[simulation]
+solver = "verlet"
+duration = 0.6
+output_interval = 0.1
+chunk_outputs = 2
+"""
+    config = parse_config(text)
+    whole = tmp_path / "whole.h5"
+    pipeline.run_dynamics(config, whole, progress=False)
+    cut = tmp_path / "cut.h5"
+    calls = {"n": 0}
+
+    def stop_after_one():
+        calls["n"] += 1
+        return calls["n"] == 1
+
+    with pytest.raises(pipeline.RunInterrupted):
+        pipeline.run_dynamics(config, cut, progress=False, stop=stop_after_one)
+    pipeline.run_dynamics(config, cut, progress=False, resume=True)
+    with h5py.File(whole) as a, h5py.File(cut) as b:
+        assert a["checkpoint/soil"].attrs["units"] == "N/m, m"
+        np.testing.assert_array_equal(a["checkpoint/soil"][...], b["checkpoint/soil"][...])
+        np.testing.assert_array_equal(a["nodes/position"][...], b["nodes/position"][...])
+        moved = a["nodes/position"][-1, 3] - a["nodes/position"][0, 3]
+        assert abs(moved[1]) > 1e-6  # the current drags the pipe: the soil states matter

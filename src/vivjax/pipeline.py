@@ -137,6 +137,7 @@ def run_dynamics(
             position=jnp.asarray(ck["position"]),
             velocity=jnp.asarray(ck["velocity"]),
             lift=jnp.asarray(ck["lift"]),
+            soil=None if ck.get("soil") is None else jnp.asarray(ck["soil"]),
         )
         done = ck["outputs"]
         steps0 = ck["solver_steps"]
@@ -160,7 +161,12 @@ def run_dynamics(
         writer.append(
             times,
             q,
-            (states.position[-1], states.velocity[-1], states.lift[-1]),
+            (
+                states.position[-1],
+                states.velocity[-1],
+                states.lift[-1],
+                None if states.soil is None else states.soil[-1],
+            ),
             attrs={"solver_steps": count["steps"]},
         )
         if stop is not None and stop() and writer.outputs < n_total:

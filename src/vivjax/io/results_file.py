@@ -477,7 +477,8 @@ class ResultWriter:
 
     def append(self, time, quantities, state=None, attrs=None):
         """Append one chunk of outputs and, with ``state`` = (position, velocity, lift) of
-        the last output, the checkpoint after it; ``attrs`` are stored with the checkpoint
+        the last output (and the soil states of a soil seabed as a fourth entry, None
+        without one), the checkpoint after it; ``attrs`` are stored with the checkpoint
         (for example the solver steps so far)."""
         time = np.asarray(time, dtype=np.float64)
         with _write_errors(
@@ -495,8 +496,11 @@ class ResultWriter:
         for key in QUANTITIES:
             arrays[f"q_{key}"] = np.asarray(quantities[key], dtype=np.float64)
         if state is not None:
+            state, soil = tuple(state[:3]), (state[3] if len(state) > 3 else None)
             for (name, _), a in zip(_CHECKPOINT_FIELDS, state, strict=True):
                 arrays[f"state_{name}"] = np.asarray(a, dtype=np.float64)
+            if soil is not None:
+                arrays["state_soil"] = np.asarray(soil, dtype=np.float64)
             arrays["state_time"] = np.float64(time[-1])
             arrays["state_attrs"] = np.asarray(json.dumps(attrs or {}, sort_keys=True))
         save_arrays(self.partial / _chunk_name(self.chunks), arrays, fault="run.chunk")
@@ -610,6 +614,7 @@ def _end_of(arrays) -> int:
 
 def _checkpoint_of(arrays) -> dict:
     ck = {name: arrays[f"state_{name}"] for name, _ in _CHECKPOINT_FIELDS}
+    ck["soil"] = arrays["state_soil"] if "state_soil" in arrays else None
     ck["time"] = float(arrays["state_time"])
     ck["outputs"] = _end_of(arrays)
     ck["solver_steps"] = int(json.loads(str(arrays["state_attrs"])).get("solver_steps", 0))
@@ -643,6 +648,13 @@ def _write_checkpoint(f, arrays, outputs: int):
     for (name, units), a in zip(_CHECKPOINT_FIELDS, data, strict=True):
         g.create_dataset(name, data=a).attrs.update(
             units=units, long_name=f"{name} of the last saved state (restart point)"
+        )
+    if "state_soil" in arrays:  # a soil seabed: per node, resistance q and largest penetration
+        data.append(arrays["state_soil"])
+        g.create_dataset("soil", data=arrays["state_soil"]).attrs.update(
+            units="N/m, m",
+            long_name="soil states of the last saved state: per node the resistance q "
+            "(N/m) and the largest penetration z_m (m)",
         )
     time = float(arrays["state_time"])
     g.attrs["time"] = time
