@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vivjax.physics.irregular_waves import make_irregular_waves
-from vivjax.physics.vessel import DOFS, VesselMotion, VesselRAOs
+from vivjax.physics.vessel import DOFS, VesselMotion, VesselRAOs, load_raos
 from vivjax.physics.waves import AiryWaves, wavenumber
 
 DEPTH, G = 200.0, 9.81
@@ -274,3 +274,142 @@ def test_ramp_brings_offset_and_motion_in():
     omega = 2 * np.pi / 9.0
     t = 12.0
     assert float(m.displacement(t)[0]) == pytest.approx(5.0 + np.cos(omega * t), abs=1e-12)
+
+
+# ---------------------------------------------------------------- the RAO file and config
+
+HEADER = (
+    "period_s,heading_deg,surge_amp,surge_phase_deg,sway_amp,sway_phase_deg,heave_amp,"
+    "heave_phase_deg,roll_amp_deg,roll_phase_deg,pitch_amp_deg,pitch_phase_deg,"
+    "yaw_amp_deg,yaw_phase_deg"
+)
+
+
+def rao_csv(rows) -> str:
+    """rows of (period, heading_deg, heave_amp, heave_phase_deg, pitch_amp_deg)."""
+    lines = ["# a test vessel", HEADER]
+    for period, hd, ha, hp, pa in rows:
+        lines.append(f"{period},{hd},0.1,90,0,0,{ha},{hp},0,0,{pa},-90,0,0")
+    return "\n".join(lines) + "\n"
+
+
+GRID = [(t, hd, 1.0 - 0.02 * t, -5.0 * t, 0.1 * t) for t in (4.0, 8.0, 16.0) for hd in (0.0, 180.0)]
+
+
+def test_load_raos_converts_units_and_orders_the_grid(tmp_path):
+    path = tmp_path / "v.csv"
+    path.write_text(rao_csv(reversed(GRID)))
+    r = load_raos(path)
+    np.testing.assert_allclose(np.asarray(r.omega), 2 * np.pi / np.array([16.0, 8.0, 4.0]))
+    np.testing.assert_allclose(np.asarray(r.heading), [0.0, np.pi])
+    heave, pitch = DOFS.index("heave"), DOFS.index("pitch")
+    np.testing.assert_allclose(np.asarray(r.amplitude[:, 0, heave]), [0.68, 0.84, 0.92])
+    np.testing.assert_allclose(np.asarray(r.phase[:, 1, heave]), np.deg2rad([-80.0, -40, -20]))
+    np.testing.assert_allclose(np.asarray(r.amplitude[:, 0, pitch]), np.deg2rad([1.6, 0.8, 0.4]))
+    np.testing.assert_allclose(np.asarray(r.phase[:, 0, pitch]), -np.pi / 2)
+    np.testing.assert_allclose(np.asarray(r.amplitude[:, :, 0]), 0.1)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("t,heading_deg\n1,0\n", "first column must be period_s or frequency_rad_s"),
+        (HEADER.replace("roll_amp_deg", "roll_amp") + "\n", "roll_amp_deg or roll_amp_rad"),
+        (rao_csv(GRID[:-1]), "full grid"),
+        (rao_csv([*GRID, GRID[0]]), "is given twice"),
+        (rao_csv(GRID).replace("16.0,0.0,0.1", "16.0,0.0,abc"), "is not a row of numbers"),
+        (rao_csv(GRID).replace("4.0,0.0,", "-4.0,0.0,"), "period_s must be > 0"),
+    ],
+)
+def test_load_raos_refuses_bad_files_in_one_line(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message) as err:
+        load_raos(path)
+    assert "\n" not in str(err.value)
+
+
+def vessel_riser(motion: str, waves: str = 'theory = "airy"\nheight = 2.0\nperiod = 8.0') -> str:
+    """A 6-segment riser hanging from a vessel in regular waves."""
+    return f"""
+[environment]
+water_depth = 60.0
+[environment.waves]
+{waves}
+[riser]
+length = 45.0
+segments = 6
+outer_diameter = 0.3
+inner_diameter = 0.2
+youngs_modulus = 2.0e9
+[riser.bottom]
+position = [0.0, 0.0, -55.0]
+[riser.top]
+position = [0.0, 0.0, -9.8]
+motion = {{ {motion} }}
+"""
+
+
+VESSEL = 'raos = "v.csv", heading_deg = 30.0, hang_off = [10.0, 0.0, -9.8], ramp = 0.5'
+
+
+def test_riser_on_a_vessel_runs_and_its_top_follows_the_motion(tmp_path):
+    from vivjax.io.build import build_model, initial_positions, input_files
+    from vivjax.io.config import parse_config
+    from vivjax.physics.dynamics import apply_constraints
+    from vivjax.solvers.simulate import initial_state, simulate
+    from vivjax.solvers.statics import solve_statics
+
+    (tmp_path / "v.csv").write_text(rao_csv(GRID))
+    cfg = parse_config(vessel_riser(VESSEL), base_dir=tmp_path)
+    assert tmp_path / "v.csv" in input_files(cfg)
+    model, _ = build_model(cfg)
+    motion = model.boundary.top_motion
+    assert isinstance(motion, VesselMotion)
+    # the reference point sits at the top end minus the rotated lever arm
+    psi = np.deg2rad(30.0)
+    np.testing.assert_allclose(
+        np.asarray(motion.reference), [-10 * np.cos(psi), -10 * np.sin(psi), 0.0], atol=1e-12
+    )
+    r0 = jnp.asarray(initial_positions(cfg))
+    y0 = initial_state(model, jnp.asarray(solve_statics(model, r0).position))
+    traj = simulate(model, y0, 1.0, 0.25, solver="verlet", chunk_outputs=4, progress=False)
+    assert np.all(np.isfinite(traj.position)) and np.all(np.isfinite(traj.velocity))
+    # the solver's states keep the prescribed entries stale; the model's constraint places
+    # the end, as every result does
+    r, v = jax.vmap(lambda t, x, u: apply_constraints(model, t, x, u))(
+        jnp.asarray(traj.time), jnp.asarray(traj.position), jnp.asarray(traj.velocity)
+    )
+    anchor = np.asarray(model.boundary.anchor)[-1]
+    waves = model.environment.waves
+    comps = ([2 * np.pi / 8.0], [float(wavenumber(2 * np.pi / 8.0, 60.0, G))], [1.0], [0.0], [0.0])
+    for t, top in zip(traj.time, np.asarray(r[:, -1]), strict=True):
+        ramp = 0.5 * (1 - np.cos(np.pi * min(t / 0.5, 1.0)))
+        assert np.asarray(waves.period) == 8.0
+        np.testing.assert_allclose(top, anchor + ramp * numpy_motion(motion, comps, t), atol=1e-9)
+    assert np.max(np.abs(np.asarray(r[:, -1]) - anchor)) > 0.05  # the vessel moved the end
+    # the node below the end follows it (a taut riser): it moved from its static place
+    assert np.max(np.abs(traj.position[:, -2] - np.asarray(y0.position)[-2])) > 1e-3
+
+
+@pytest.mark.parametrize(
+    ("motion", "waves", "message"),
+    [
+        (VESSEL, 'theory = "none"', "riser.top.motion.raos: vessel motion needs a sea"),
+        (VESSEL.replace("v.csv", "missing.csv"), None, "missing.csv.*file not found"),
+        (VESSEL + ", period = 3.0", None, "give one of amplitude and period, table or raos"),
+        ("amplitude = [1.0, 0, 0], period = 3.0, offset = [1, 0, 0]", None, "motion.offset: only"),
+        (VESSEL.replace("hang_off = [10.0, 0.0, -9.8]", "hang_off = [1, 2]"), None, "hang_off"),
+        (VESSEL + ", rao = 1", None, "rao"),
+    ],
+)
+def test_vessel_config_errors_are_one_line(tmp_path, motion, waves, message):
+    from vivjax.io.build import build_model
+    from vivjax.io.config import ConfigError, parse_config
+
+    (tmp_path / "v.csv").write_text(rao_csv(GRID))
+    text = vessel_riser(motion) if waves is None else vessel_riser(motion, waves)
+    with pytest.raises(ConfigError, match=message) as err:
+        build_model(parse_config(text, base_dir=tmp_path))
+    assert "\n" not in str(err.value)
+    print(err.value)

@@ -67,6 +67,7 @@ from vivjax.physics.lift import (
 from vivjax.physics.motion import HarmonicMotion, NoMotion, TableMotion
 from vivjax.physics.seabed import slope_normal, soil_stiffness_bound
 from vivjax.physics.structure import joint_stiffness
+from vivjax.physics.vessel import VesselMotion, load_raos
 from vivjax.physics.waves import NoWaves, make_waves
 
 
@@ -185,8 +186,35 @@ def _seabed(sb: dict, diameter: float) -> Seabed:
     )
 
 
-def _motion(end_cfg, key, base_dir: Path):
+def _vessel_motion(m: dict, key: str, base_dir: Path, position, waves) -> VesselMotion:
+    """The vessel motion of an end (docs/vessel.md): the RAO file, the vessel's heading,
+    the hang-off lever arm and mean offset; the reference point is placed so that the
+    hang-off point in the mean position is the end's ``position`` plus the offset."""
+    try:
+        raos = load_raos(_resolve(m["raos"], base_dir))
+    except ValueError as err:
+        raise ConfigError(f"{key}.motion.raos = {m['raos']!r}: {err}") from None
+    heading = np.deg2rad(m["heading_deg"] or 0.0)
+    hang_off = np.asarray(m["hang_off"] if m["hang_off"] is not None else [0.0, 0.0, 0.0])
+    offset = np.asarray(m["offset"] if m["offset"] is not None else [0.0, 0.0, 0.0])
+    c, s = np.cos(heading), np.sin(heading)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    reference = np.asarray(position, dtype=float) + offset - rz @ hang_off
+    return VesselMotion(
+        raos=raos,
+        waves=waves,
+        reference=_f(reference),
+        heading=_f(heading),
+        hang_off=_f(hang_off),
+        offset=_f(offset),
+        ramp=_f(m["ramp"]),
+    )
+
+
+def _motion(end_cfg, key, base_dir: Path, waves=None):
     m = end_cfg["motion"]
+    if m["raos"] is not None:
+        return _vessel_motion(m, key, base_dir, end_cfg["position"], waves)
     if m["table"] is not None:
         t, xyz = _read_motion_table(base_dir / m["table"], f"{key}.motion.table")
         return TableMotion(times=_f(t), values=_f(xyz))
@@ -483,22 +511,6 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
     for item in riser["point_loads"]:
         loads[node_index(item["node"], n)] += item["force"]
 
-    boundary = Boundary(
-        fixed=jnp.asarray(fixed),
-        anchor=_f(r0),
-        bottom_motion=_motion(bottom, "riser.bottom", config.base_dir),
-        top_motion=_motion(top, "riser.top", config.base_dir),
-        bottom_clamp_direction=_f(direction(bottom)),
-        top_clamp_direction=_f(direction(top)),
-        support_stiffness=_f(k_sup),
-        support_damping=_f(c_sup),
-        support_anchor=_f(anchor_sup),
-        point_loads=_f(loads),
-        bottom_clamped=bottom_clamped,
-        top_clamped=top_clamped,
-    )
-
-    sb = env_c["seabed"]
     w = env_c["waves"]
     if w["theory"] == "none":
         waves = NoWaves()
@@ -530,6 +542,22 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
                 )
         except ValueError as err:
             raise ConfigError(f"environment.waves: {err}") from None
+    boundary = Boundary(
+        fixed=jnp.asarray(fixed),
+        anchor=_f(r0),
+        bottom_motion=_motion(bottom, "riser.bottom", config.base_dir),
+        top_motion=_motion(top, "riser.top", config.base_dir, waves),
+        bottom_clamp_direction=_f(direction(bottom)),
+        top_clamp_direction=_f(direction(top)),
+        support_stiffness=_f(k_sup),
+        support_damping=_f(c_sup),
+        support_anchor=_f(anchor_sup),
+        point_loads=_f(loads),
+        bottom_clamped=bottom_clamped,
+        top_clamped=top_clamped,
+    )
+
+    sb = env_c["seabed"]
     environment = Environment(
         water_depth=_f(env_c["water_depth"]),
         water_density=_f(env_c["water_density"]),
@@ -726,4 +754,7 @@ def input_files(config: Config) -> list[Path]:
         table = config.data["riser"][end]["motion"]["table"]
         if table is not None:
             files.append(config.base_dir / table)
+        raos = config.data["riser"][end]["motion"]["raos"]
+        if raos is not None:
+            files.append(_resolve(raos, config.base_dir))
     return files

@@ -73,6 +73,28 @@ END_SCHEMA = {
             "",
             "CSV file with columns t, x, y, z: displacement from `position` against time",
         ),
+        "raos": Key(
+            "str",
+            None,
+            "",
+            "top end: CSV file of the vessel's displacement RAOs (docs/vessel.md); the "
+            "vessel moves in environment.waves and carries the end",
+        ),
+        "heading_deg": Key(
+            "float",
+            None,
+            "deg",
+            "vessel: heading of the vessel's x axis, from +x towards +y (default 0)",
+        ),
+        "hang_off": Key(
+            "vec3",
+            None,
+            "m",
+            "vessel: the end from the vessel reference point, in vessel axes (default 0)",
+        ),
+        "offset": Key(
+            "vec3", None, "m", "vessel: mean offset of the vessel, global axes (default 0)"
+        ),
     },
 }
 
@@ -546,9 +568,24 @@ def _cross_checks(cfg: dict, add) -> None:
         harmonic = m["amplitude"] is not None or m["period"] is not None
         if harmonic and m["table"] is not None:
             add(f"riser.{end}.motion: give either amplitude and period or table")
-        if harmonic and (m["amplitude"] is None or m["period"] is None):
+        incomplete = m["amplitude"] is None or m["period"] is None
+        if harmonic and incomplete and m["raos"] is None:
             add(f"riser.{end}.motion: harmonic motion needs amplitude and period")
-        if (harmonic or m["table"] is not None) and e["condition"] == "free":
+        vessel = m["raos"] is not None
+        if vessel and (harmonic or m["table"] is not None):
+            add(f"riser.{end}.motion: give one of amplitude and period, table or raos")
+        if not vessel:
+            for key in ("heading_deg", "hang_off", "offset"):
+                if m[key] is not None:
+                    add(f"riser.{end}.motion.{key}: only for vessel motion (with raos)")
+        if vessel and end == "bottom":
+            add("riser.bottom.motion.raos: vessel motion is for the top end only")
+        if vessel and cfg["environment"]["waves"]["theory"] == "none":
+            add(
+                f"riser.{end}.motion.raos: vessel motion needs a sea: set "
+                "environment.waves.theory (airy, stokes2, jonswap, pierson_moskowitz)"
+            )
+        if (harmonic or m["table"] is not None or vessel) and e["condition"] == "free":
             add(f"riser.{end}.motion: a free end cannot have prescribed motion")
     bottom, top = np.asarray(riser["bottom"]["position"]), np.asarray(riser["top"]["position"])
     free_end = "free" in (riser["bottom"]["condition"], riser["top"]["condition"])
