@@ -400,7 +400,7 @@ def test_riser_on_a_vessel_runs_and_its_top_follows_the_motion(tmp_path):
         (VESSEL + ", period = 3.0", None, "give one of amplitude and period, table or raos"),
         ("amplitude = [1.0, 0, 0], period = 3.0, offset = [1, 0, 0]", None, "motion.offset: only"),
         (VESSEL.replace("hang_off = [10.0, 0.0, -9.8]", "hang_off = [1, 2]"), None, "hang_off"),
-        (VESSEL + ", rao = 1", None, "rao"),
+        (VESSEL + ", rao = 1", None, "motion.rao: unknown key .did you mean .raos"),
     ],
 )
 def test_vessel_config_errors_are_one_line(tmp_path, motion, waves, message):
@@ -413,3 +413,18 @@ def test_vessel_config_errors_are_one_line(tmp_path, motion, waves, message):
         build_model(parse_config(text, base_dir=tmp_path))
     assert "\n" not in str(err.value)
     print(err.value)
+
+
+def test_the_example_table_of_the_docs_loads(tmp_path):
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "vessel.md").read_text()
+    table = doc.split("```csv\n", 1)[1].split("```", 1)[0]
+    (tmp_path / "example.csv").write_text(table)
+    r = load_raos(tmp_path / "example.csv")
+    assert r.amplitude.shape == (2, 4, 6)
+    np.testing.assert_allclose(np.asarray(r.omega), 2 * np.pi / np.array([16.0, 8.0]))
+    np.testing.assert_allclose(np.asarray(r.heading), np.deg2rad([0.0, 90.0, 180.0, 270.0]))
+    roll = DOFS.index("roll")
+    assert float(r.amplitude[0, 1, roll]) == pytest.approx(np.deg2rad(2.5))
+    assert float(r.phase[0, 1, roll]) == pytest.approx(-np.pi / 2)

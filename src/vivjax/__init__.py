@@ -113,6 +113,9 @@ _PUBLIC: dict[str, str] = {
     "NoMotion": "vivjax.physics.motion",
     "HarmonicMotion": "vivjax.physics.motion",
     "TableMotion": "vivjax.physics.motion",
+    "VesselMotion": "vivjax.physics.vessel",
+    "VesselRAOs": "vivjax.physics.vessel",
+    "load_raos": "vivjax.physics.vessel",
     # lift models
     "AbstractLiftModel": "vivjax.physics.lift",
     "NoLift": "vivjax.physics.lift",
