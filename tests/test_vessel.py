@@ -63,9 +63,28 @@ def test_heave_rao_gives_amplitude_and_phase_lead():
     expected = 0.8 * a * np.cos(omega * TIMES - k * ref[0] + lead)
     np.testing.assert_allclose(d[:, 2], expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(d[:, :2], 0.0, atol=1e-14)
-    # the elevation at the reference point peaks lead / omega after the heave does
-    eta = np.asarray(jax.vmap(lambda t: motion.waves.elevation(t, jnp.asarray(ref)))(TIMES))
-    np.testing.assert_allclose(eta, a * np.cos(omega * TIMES - k * ref[0]), atol=1e-12)
+    # a lead: over one period, the heave crest comes lead / omega before the crest of the
+    # elevation at the reference point (from the wave model itself)
+    fine = np.linspace(0.0, period, 36001)[:-1]
+    eta = np.asarray(jax.vmap(lambda t: motion.waves.elevation(t, jnp.asarray(ref)))(fine))
+    heave = displacements(motion, fine)[:, 2]
+    shift = (fine[np.argmax(eta)] - fine[np.argmax(heave)]) % period
+    assert shift == pytest.approx(lead / omega, abs=2 * period / fine.size)
+
+
+def test_a_stokes_wave_moves_the_vessel_by_its_first_order_component():
+    from vivjax.physics.waves import Stokes2Waves
+
+    kw = dict(
+        raos=random_raos(5),
+        reference=[3.0, 4.0, 0.0],
+        heading=0.7,
+        hang_off=[5.0, 1.0, -2.0],
+        offset=[0.0, 0.0, 0.0],
+    )
+    airy_m = VesselMotion(waves=airy(4.0, 7.0, 0.2, 0.1), **kw)
+    stokes_m = VesselMotion(waves=Stokes2Waves(4.0, 7.0, 0.2, DEPTH, G, 0.1), **kw)
+    np.testing.assert_allclose(displacements(stokes_m), displacements(airy_m), atol=1e-14)
 
 
 def test_pitch_rao_with_lever_arm_is_theta_cross_r():
@@ -385,9 +404,9 @@ def test_riser_on_a_vessel_runs_and_its_top_follows_the_motion(tmp_path):
     anchor = np.asarray(model.boundary.anchor)[-1]
     waves = model.environment.waves
     comps = ([2 * np.pi / 8.0], [float(wavenumber(2 * np.pi / 8.0, 60.0, G))], [1.0], [0.0], [0.0])
+    assert float(waves.period) == 8.0 and float(waves.height) == 2.0
     for t, top in zip(traj.time, np.asarray(r[:, -1]), strict=True):
         ramp = 0.5 * (1 - np.cos(np.pi * min(t / 0.5, 1.0)))
-        assert np.asarray(waves.period) == 8.0
         np.testing.assert_allclose(top, anchor + ramp * numpy_motion(motion, comps, t), atol=1e-9)
     assert np.max(np.abs(np.asarray(r[:, -1]) - anchor)) > 0.05  # the vessel moved the end
 
@@ -428,3 +447,13 @@ def test_the_example_table_of_the_docs_loads(tmp_path):
     roll = DOFS.index("roll")
     assert float(r.amplitude[0, 1, roll]) == pytest.approx(np.deg2rad(2.5))
     assert float(r.phase[0, 1, roll]) == pytest.approx(-np.pi / 2)
+
+
+def test_vessel_motion_at_the_bottom_end_is_refused():
+    from vivjax.io.config import ConfigError, parse_config
+
+    text = vessel_riser(VESSEL).replace(
+        "[riser.top]", '[riser.bottom.motion]\nraos = "v.csv"\n[riser.top]'
+    )
+    with pytest.raises(ConfigError, match="riser.bottom.motion.raos: vessel motion is for the top"):
+        parse_config(text)
