@@ -287,7 +287,7 @@ def test_ramp_brings_offset_and_motion_in():
         offset=[5.0, 0.0, 0.0],
         ramp=10.0,
     )
-    d0, v0, _ = m.kinematics(0.0)
+    d0, v0, _ = eqx.filter_jit(lambda mm: mm.kinematics(0.0))(m)
     np.testing.assert_allclose(np.asarray(d0), 0.0, atol=1e-14)
     np.testing.assert_allclose(np.asarray(v0), 0.0, atol=1e-14)
     omega = 2 * np.pi / 9.0

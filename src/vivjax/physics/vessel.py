@@ -41,7 +41,6 @@ import csv
 from pathlib import Path
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
@@ -74,29 +73,42 @@ class VesselRAOs(eqx.Module):
 
     def __call__(self, omega, heading) -> tuple[Array, Array]:
         """Real and imaginary parts of the RAOs at ``omega`` and relative ``heading`` (rad),
-        arrays of one shape (...); each result (..., 6)."""
-        re = self.amplitude * jnp.cos(self.phase)
-        im = self.amplitude * jnp.sin(self.phase)
-        table = jnp.concatenate([re, im], axis=-1)  # (F, H, 12)
+        arrays of one shape (...); each result (..., 6). Bilinear in omega (held at the end
+        values outside the table) and in heading (periodic over 2 pi)."""
         omega, heading = jnp.broadcast_arrays(_f(omega), _f(heading))
-        shape = omega.shape
-        w, b = omega.reshape(-1), jnp.mod(heading.reshape(-1), 2.0 * jnp.pi)
+        i0, i1, s = _bracket(omega, self.omega)
+        j0, j1, u = _periodic_bracket(heading, self.heading)
+        # real and imaginary parts side by side, (F, H, 12)
+        table = jnp.concatenate(
+            [self.amplitude * jnp.cos(self.phase), self.amplitude * jnp.sin(self.phase)], -1
+        )
+        s, u = s[..., None], u[..., None]
+        h = (1.0 - s) * ((1.0 - u) * table[i0, j0] + u * table[i0, j1]) + s * (
+            (1.0 - u) * table[i1, j0] + u * table[i1, j1]
+        )
+        return h[..., :6], h[..., 6:]
 
-        def along_freq(column):  # column (F,) -> values at every w
-            return jnp.interp(w, self.omega, column)
 
-        f = table.reshape(table.shape[0], -1)  # (F, H*12)
-        at_w = jax.vmap(along_freq, in_axes=1, out_axes=1)(f)  # (n, H*12)
-        at_w = at_w.reshape(w.shape[0], self.heading.shape[0], 12)  # (n, H, 12)
+def _bracket(x, xp):
+    """Indices i, i + 1 of the interval of xp (increasing) holding x, clamped to the ends,
+    and the weight of i + 1."""
+    n = xp.shape[0]
+    if n == 1:
+        zero = jnp.zeros(x.shape, dtype=jnp.int32)
+        return zero, zero, jnp.zeros_like(x)
+    xc = jnp.clip(x, xp[0], xp[-1])
+    i = jnp.clip(jnp.searchsorted(xp, xc, side="right") - 1, 0, n - 2)
+    return i, i + 1, (xc - xp[i]) / (xp[i + 1] - xp[i])
 
-        def along_heading(bb, rows):  # rows (H, 12)
-            return jax.vmap(
-                lambda col: jnp.interp(bb, self.heading, col, period=2.0 * jnp.pi),
-                in_axes=1,
-            )(rows)
 
-        out = jax.vmap(along_heading)(b, at_w).reshape(*shape, 12)
-        return out[..., :6], out[..., 6:]
+def _periodic_bracket(x, xp):
+    """As :func:`_bracket` for an angle x on the circle, xp (increasing) in [0, 2 pi)."""
+    n = xp.shape[0]
+    two_pi = 2.0 * jnp.pi
+    ext = jnp.concatenate([xp[-1:] - two_pi, xp, xp[:1] + two_pi])
+    b = jnp.mod(x, two_pi)
+    j = jnp.clip(jnp.searchsorted(ext, b, side="right") - 1, 0, n)
+    return (j - 1) % n, j % n, (b - ext[j]) / (ext[j + 1] - ext[j])
 
 
 def wave_components(waves: AbstractWaves):
