@@ -404,19 +404,18 @@ class _Settings:
 def _case_results(case: _Case, st: _Settings) -> dict:
     """Per-time stresses at the hot spots (reduced around the section) and damage rates."""
     from vivjax.post import fatigue as fat
-    from vivjax.post.stresses import pipe_section, pipe_stresses
+    from vivjax.post.stresses import (
+        WallChangesError,
+        pipe_section,
+        pipe_stresses,
+        uniform_pipe_wall,
+    )
 
     sec_m = case.model.section
-    ods = np.broadcast_to(np.asarray(sec_m.wall_diameter, float), np.shape(sec_m.inner_diameter))
-    ids = np.asarray(sec_m.inner_diameter, float)
-    if np.ptp(ods) > 1e-12 * ods.max() or np.ptp(ids) > 1e-12 * max(ids.max(), 1.0):
-        raise ConfigError(
-            f"{case.path}: the pipe wall changes along the riser (outer diameter "
-            f"{ods.min():g} to {ods.max():g} m, inner {ids.min():g} to {ids.max():g} m); "
-            "the stresses around the section need one wall for the whole riser "
-            "(zones may change the hydrodynamic diameter, masses, contents and coefficients)"
-        )
-    od, idm = float(ods[0]), float(ids[0])  # the pipe wall, not a buoyancy module's diameter
+    try:
+        od, idm = uniform_pipe_wall(sec_m)  # the pipe wall, not a buoyancy module's diameter
+    except WallChangesError as err:
+        raise ConfigError(f"{case.path}: {err}") from None
     wall = 0.5 * (od - idm)
     try:
         section = pipe_section(od, wall, st.corrosion_allowance)

@@ -24,7 +24,8 @@ largest in tension on the outside of the bend. All functions are jax.numpy, work
 dtype of their inputs (float64 with ``jax_enable_x64``), broadcast over leading axes (time,
 joint) and are differentiable. SI units: m, N, N m, Pa.
 
-This module imports only jax and :mod:`vivjax.physics.structure` (``cross``, ``safe_norm``).
+This module imports only jax, NumPy (the wall check) and :mod:`vivjax.physics.structure`
+(``cross``, ``safe_norm``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from vivjax.physics.structure import cross, safe_norm
 
@@ -58,6 +60,27 @@ class PipeSection(NamedTuple):
     def second_moment(self):
         """I = pi (r_o^4 - r_i^4) / 4 (m^4)."""
         return 0.25 * jnp.pi * (self.outer_radius**4 - self.inner_radius**4)
+
+
+class WallChangesError(ValueError):
+    """The stresses around the section need one pipe wall for the whole riser."""
+
+
+def uniform_pipe_wall(section) -> tuple[float, float]:
+    """(D_o, D_i) of the pipe wall of a model's ``Section``: its ``wall_diameter`` (not a
+    buoyancy zone's hydrodynamic diameter) and ``inner_diameter``, the same on every
+    segment; :class:`WallChangesError` (one line) where a zone changes them."""
+    od, idm = np.broadcast_arrays(
+        np.asarray(section.wall_diameter, float), np.asarray(section.inner_diameter, float)
+    )
+    if np.ptp(od) > 1e-12 * od.max() or np.ptp(idm) > 1e-12 * max(idm.max(), 1.0):
+        raise WallChangesError(
+            f"the pipe wall changes along the riser (outer diameter {od.min():g} to "
+            f"{od.max():g} m, inner {idm.min():g} to {idm.max():g} m); the stresses around "
+            "the section need one wall for the whole riser (zones may change the "
+            "hydrodynamic diameter, masses, contents and coefficients)"
+        )
+    return float(od.flat[0]), float(idm.flat[0])
 
 
 def pipe_section(outer_diameter, wall_thickness, corrosion_allowance=0.0) -> PipeSection:

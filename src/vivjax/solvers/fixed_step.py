@@ -183,14 +183,13 @@ def _integrate_batched_bwd(before, g_ys, perturbed, args, n_outputs, steps_per_o
     n_steps = n_outputs * k
     # theta: the perturbed leaves of model, t0, dt; everything else enters as a constant
     theta, fixed = eqx.partition((model, t0, dt), (perturbed[0], perturbed[2], perturbed[3]))
-    g_ys = jax.tree_util.tree_map(
-        lambda g, y: (
-            y if y is None else jnp.zeros((n_outputs,) + y.shape[1:], y.dtype) if g is None else g
-        ),  # a state part that is None (no soil seabed) stays None
-        g_ys,
-        before[0],
-        is_leaf=lambda x: x is None,
-    )
+
+    def output_cotangent(g, y):
+        if y is None:  # a part of the state the model does not have (no soil seabed)
+            return None
+        return jnp.zeros((n_outputs,) + y.shape[1:], y.dtype) if g is None else g
+
+    g_ys = jax.tree_util.tree_map(output_cotangent, g_ys, before[0], is_leaf=lambda x: x is None)
 
     def step_of(th, carry, i):
         m, ta, h = eqx.combine(th, fixed)

@@ -225,7 +225,8 @@ def viv_from_args(args) -> int:
     from vivjax.io.build import input_files
     from vivjax.io.files import claim_output
     from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, WallChangesError, predict_viv
+    from vivjax.post.stresses import WallChangesError
+    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
 
     config_path, config = _config(args)
     fatigue = load_fatigue_config(args.fatigue) if args.fatigue else None

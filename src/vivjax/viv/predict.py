@@ -37,10 +37,6 @@ CROSS_FLOW_SHARE = 0.4
 DEFAULT_CUTOFF = 0.7
 
 
-class WallChangesError(ValueError):
-    """The stresses around the section need one pipe wall for the whole riser."""
-
-
 def _unit(v, fallback):
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return np.where(n > 1e-12, v / np.where(n > 1e-12, n, 1.0), fallback)
@@ -190,7 +186,7 @@ def build_problem(
     ca_iterations: int | None = None,
 ):
     """(VIVProblem, Coefficients without damping, info dict) of the candidate modes."""
-    from vivjax.post.stresses import pipe_section
+    from vivjax.post.stresses import pipe_section, uniform_pipe_wall
 
     if competition not in COMPETITION:
         raise ValueError(f"competition = {competition!r}: choose one of {COMPETITION}")
@@ -232,16 +228,8 @@ def build_problem(
         axes = getattr(ca, "axes", ())
         ca_iterations = 10 if ("amplitude_ratio" in axes or "frequency_ratio" in axes) else 1
 
-    ods = np.broadcast_to(np.asarray(sec.wall_diameter, float), d.shape)
-    ids = np.broadcast_to(np.asarray(sec.inner_diameter, float), d.shape)
-    if np.ptp(ods) > 1e-12 * ods.max() or np.ptp(ids) > 1e-12 * max(ids.max(), 1.0):
-        raise WallChangesError(
-            f"the pipe wall changes along the riser (outer diameter {ods.min():g} to "
-            f"{ods.max():g} m, inner {ids.min():g} to {ids.max():g} m); the stresses around "
-            "the section need one wall for the whole riser"
-        )
-    od = float(ods[0])  # the pipe wall, not a buoyancy module's diameter
-    wall = 0.5 * (od - float(ids[0]))
+    od, idm = uniform_pipe_wall(sec)  # the pipe wall, not a buoyancy module's diameter
+    wall = 0.5 * (od - idm)
     corrosion = fatigue.corrosion_allowance if fatigue is not None else 0.0
     n_points = fatigue.n_points if fatigue is not None else 16
     section = pipe_section(od, wall, corrosion)
