@@ -24,7 +24,7 @@
 # 1. reads the record, prints its metadata and plots the measured drag;
 # 2. fits an 8-point CD(Re) table to the mean drag of its 10 runs with the shipped config
 #    `calibrate_fixed.toml` (Levenberg-Marquardt, through
-#    `vivjax.calibration.commands.calibrate_main`);
+#    `vivjax.calibration.calibrate_main`);
 # 3. reads the fitted-table file: the table, its Gauss-Newton covariance, the loss history;
 # 4. compares the fit with the truth, splitting the error into the part due to the noise of
 #    the record (which the covariance describes) and the part due to the table's grid (which
@@ -56,7 +56,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 import vivjax  # noqa: E402
-from vivjax.calibration import commands, read_record, validate_record  # noqa: E402
+from vivjax.calibration import calibrate_main, read_record, validate_record  # noqa: E402
 
 FAST = os.environ.get("VIVJAX_NOTEBOOK_FAST", "0") == "1"
 RISER_DURATION = 30.0 if FAST else 90.0  # s
@@ -199,7 +199,7 @@ plt.show()
 print((CAMPAIGN / "calibrate_fixed.toml").read_text())
 FITTED = WORK / "fitted_fixed.h5"
 tic = time.perf_counter()
-status = commands.calibrate_main(CAMPAIGN / "calibrate_fixed.toml", FITTED, progress=False)
+status = calibrate_main(CAMPAIGN / "calibrate_fixed.toml", FITTED, progress=False)
 print(f"fit: {time.perf_counter() - tic:.1f} s wall (compilation included)")
 assert status == 0
 print("written:", sorted(p.name for p in WORK.iterdir()))

@@ -26,13 +26,13 @@ from vivjax.calibration import (
     gauss_newton_covariance,
     loss_and_grad,
     parse_calibration_config,
-    plots_folder,
     run_residuals,
     synthesize_record,
     total_loss,
     write_record,
 )
 from vivjax.calibration.noise import WARNING as NOISE_WARNING
+from vivjax.calibration.output import plots_folder
 from vivjax.io.config import dict_to_toml
 from vivjax.io.schema import ConfigError
 from vivjax.io.tables import load_table

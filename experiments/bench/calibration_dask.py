@@ -97,7 +97,7 @@ iterations = {iterations}
 
 
 def timed_fit(problem, **where) -> dict:
-    from vivjax.calibration.optimise import fit
+    from vivjax.calibration import fit
 
     stamps = []
 
@@ -133,10 +133,12 @@ def main() -> int:
     from vivjax.cli import start_jax
 
     jax = start_jax()
-    from vivjax.calibration.config import parse_calibration_config
-    from vivjax.calibration.problem import build_problem
-    from vivjax.calibration.synth import synthesize_record
-    from vivjax.io.records import write_record
+    from vivjax.calibration import (
+        build_problem,
+        parse_calibration_config,
+        synthesize_record,
+        write_record,
+    )
     from vivjax.io.schema import parse_text
     from vivjax.workers import dask_client
 

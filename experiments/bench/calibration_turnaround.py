@@ -106,8 +106,7 @@ def compile_times(config: Path) -> dict:
     import jax
     import jax.numpy as jnp
 
-    from vivjax.calibration import build_problem, load_calibration_config, total_loss
-    from vivjax.calibration.problem import loss_and_grad
+    from vivjax.calibration import build_problem, load_calibration_config, loss_and_grad, total_loss
 
     problem = build_problem(load_calibration_config(config))
     theta = jnp.asarray(problem.parameters.initial_theta())

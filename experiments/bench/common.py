@@ -21,8 +21,7 @@ jax.config.update("jax_enable_x64", True)
 
 import yaml  # noqa: E402
 
-from vivjax.io.build import build_model, initial_positions  # noqa: E402
-from vivjax.io.config import parse_config  # noqa: E402
+from vivjax import build_model, initial_positions, parse_config  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 SEED = ROOT / "experiments" / "scr_3000m" / "riser.toml"

@@ -18,9 +18,13 @@ import numpy as np
 from common import line_properties, vivjax_model
 from moordyn_case import MoorDynCase, write_input
 
-from vivjax.post.quantities import batched_dynamic_results, static_results
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
+from vivjax import (
+    batched_dynamic_results,
+    initial_state,
+    solve_dynamics,
+    solve_statics,
+    static_results,
+)
 
 
 def vivjax_statics(n_segments: int):

@@ -41,7 +41,7 @@ HERE = Path(__file__).resolve().parent
 def sweep_text(n_cases: int, duration: float, chunk: int) -> str:
     from common import bench_data
 
-    from vivjax.io.config import dict_to_toml
+    from vivjax import dict_to_toml
 
     model = bench_data(n_segments=50)
     model["simulation"] = {
@@ -71,8 +71,7 @@ def run_vivjax(n_cases: int, duration: float, chunk: int, workers: int) -> dict:
     import jax
 
     jax.config.update("jax_enable_x64", True)
-    from vivjax.sweep.config import parse_sweep
-    from vivjax.sweep.run import run_sweep
+    from vivjax.sweep import parse_sweep, run_sweep
 
     sweep = parse_sweep(sweep_text(n_cases, duration, chunk), "toml", HERE, "throughput")
     stamps = []

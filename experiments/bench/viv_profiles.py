@@ -57,21 +57,25 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
 
-    from vivjax.io.config import load_config
-    from vivjax.pipeline import run_statics
-    from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.solvers.modes import _modes_model, solve_modes
-    from vivjax.viv.predict import predict_viv
-    from vivjax.viv.profiles import predict_viv_profiles
+    from vivjax import (
+        build_model,
+        initial_positions,
+        load_config,
+        load_fatigue_config,
+        solve_modes,
+        solve_statics,
+    )
+    from vivjax.viv import predict_viv, predict_viv_profiles
 
     config = load_config(CONFIG)
     fatigue = load_fatigue_config(FATIGUE)
     t0 = time.perf_counter()
-    out = run_statics(config)
+    model, _ = build_model(config)
+    r = solve_statics(model, initial_positions(config)).position
     t_statics = time.perf_counter() - t0
-    model, r = out.model, out.solution.position
     t0 = time.perf_counter()
-    modes = solve_modes(_modes_model(model), r, count=3 * model.n_nodes)
+    # the example's Ca is a constant, so these are the modes predict_viv solves for
+    modes = solve_modes(model, r, count=3 * model.n_nodes)
     t_modes = time.perf_counter() - t0
 
     def single():

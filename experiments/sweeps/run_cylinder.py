@@ -27,9 +27,8 @@ import h5py  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from vivjax.io.config import dict_to_toml  # noqa: E402
-from vivjax.sweep.config import parse_sweep  # noqa: E402
-from vivjax.sweep.run import run_sweep  # noqa: E402
+from vivjax import dict_to_toml  # noqa: E402
+from vivjax.sweep import parse_sweep, run_sweep  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 TEMPLATE = HERE / "cylinder_wake_oscillator.toml"

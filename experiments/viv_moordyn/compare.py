@@ -241,7 +241,15 @@ def fixed_omega_lift(model, omega):
     """A copy of vivjax's SynchronisationLift with the cross-flow phase estimated at a fixed
     angular frequency omega (here MoorDyn's response frequency) instead of
     omega_hat = 2 pi cF U / D: phi_y = atan2(-y'' / omega, y'). A sensitivity test only."""
-    from vivjax.physics.lift import AbstractLiftModel, _cross_flow, _dynamic_pressure_area
+    from vivjax import AbstractLiftModel
+
+    def dynamic_pressure_area(flow):
+        """0.5 rho D l |u_n|^2 (N), the scale of the lift (as vivjax's lift models)."""
+        return 0.5 * flow.water_density * flow.diameter * flow.wetted_length * flow.normal_speed**2
+
+    def cross_flow(flow, vector):
+        """The component of a per-segment vector along the lift direction."""
+        return jnp.sum(vector * flow.lift_direction, axis=-1)
 
     class FixedOmegaSync(AbstractLiftModel):
         cf: jax.Array
@@ -255,14 +263,14 @@ def fixed_omega_lift(model, omega):
             return self.initial_phase[:, None]
 
         def force(self, state, flow):
-            mag = _dynamic_pressure_area(flow) * self.cl * jnp.cos(state[:, 0])
+            mag = dynamic_pressure_area(flow) * self.cl * jnp.cos(state[:, 0])
             return mag[:, None] * flow.lift_direction
 
         def state_rate(self, state, flow, structure_acceleration):
             phi = state[:, 0]
             scale = 2.0 * jnp.pi * flow.normal_speed / flow.diameter
-            yd = _cross_flow(flow, flow.structure_velocity)
-            ydd = _cross_flow(flow, structure_acceleration)
+            yd = cross_flow(flow, flow.structure_velocity)
+            ydd = cross_flow(flow, structure_acceleration)
             s, c = -ydd / self.omega, yd
             moving = s * s + c * c > 0
             phi_y = jnp.arctan2(jnp.where(moving, s, 0.0), jnp.where(moving, c, 1.0))
@@ -277,11 +285,15 @@ def fixed_omega_lift(model, omega):
 
 
 def run_vivjax(duration, variant="moordyn_phases"):
-    from vivjax.io.build import build_model, initial_positions
-    from vivjax.io.config import parse_config
-    from vivjax.post.quantities import batched_dynamic_results
-    from vivjax.solvers.simulate import initial_state, simulate
-    from vivjax.solvers.statics import solve_statics
+    from vivjax import (
+        batched_dynamic_results,
+        build_model,
+        initial_positions,
+        initial_state,
+        parse_config,
+        simulate,
+        solve_statics,
+    )
 
     text = TOML.replace("DURATION", repr(float(duration)))
     (HERE / "vivjax_viv.toml").write_text(text)

@@ -1,7 +1,10 @@
 """vivjax: a differentiable lumped-mass simulator of long flexible marine risers.
 
-The public API is this namespace (and :mod:`vivjax.calibration` for fitting tables to
-records); everything a user needs is a name here, so the modules behind it may move.
+The public API is this namespace and four others: :mod:`vivjax.post` (post-processing),
+:mod:`vivjax.viv` (frequency-domain VIV prediction), :mod:`vivjax.sweep` (parameter sweeps)
+and :mod:`vivjax.calibration` (fitting tables to records). Each one's ``__all__`` lists its
+names (docs/api.md describes them); the modules behind them may move. A name of a module
+that is in no ``__all__`` is internal.
 
 Layout of the package (each subpackage's docstring says what it may import):
 
@@ -39,6 +42,7 @@ _PUBLIC: dict[str, str] = {
     "load_config": "vivjax.io.config",
     "parse_config": "vivjax.io.config",
     "default_config_path": "vivjax.io.config",
+    "dict_to_toml": "vivjax.io.config",
     "build_model": "vivjax.io.build",
     "initial_positions": "vivjax.io.build",
     "SimulationSettings": "vivjax.io.build",
@@ -72,17 +76,11 @@ _PUBLIC: dict[str, str] = {
     "IMEXNewmark": "vivjax.solvers.imex",
     # equations of motion
     "State": "vivjax.physics.dynamics",
-    "rhs": "vivjax.physics.dynamics",
-    "node_forces": "vivjax.physics.dynamics",
     "mechanical_energy": "vivjax.physics.dynamics",
-    # results
+    # results of states
     "static_results": "vivjax.post.quantities",
     "dynamic_results": "vivjax.post.quantities",
     "batched_dynamic_results": "vivjax.post.quantities",
-    "run_statics": "vivjax.pipeline",
-    "run_modes": "vivjax.pipeline",
-    "run_dynamics": "vivjax.pipeline",
-    "ResultWriter": "vivjax.io.results_file",
     # coefficient tables
     "AbstractCoefficient": "vivjax.physics.coefficients",
     "ConstantCoefficient": "vivjax.physics.coefficients",
@@ -108,6 +106,7 @@ _PUBLIC: dict[str, str] = {
     "Stokes2Waves": "vivjax.physics.waves",
     "wavenumber": "vivjax.physics.waves",
     "IrregularWaves": "vivjax.physics.irregular_waves",
+    "make_irregular_waves": "vivjax.physics.irregular_waves",
     "jonswap_spectrum": "vivjax.physics.irregular_waves",
     "pierson_moskowitz_spectrum": "vivjax.physics.irregular_waves",
     "AbstractMotion": "vivjax.physics.motion",
@@ -126,8 +125,18 @@ _PUBLIC: dict[str, str] = {
     "ResponseLift": "vivjax.physics.lift",
     "ModalResponseLift": "vivjax.physics.lift",
     "RecordLift": "vivjax.physics.lift",
-    # post-processing
+    "initial_phases": "vivjax.physics.lift",
+    # post-processing (the whole of it: vivjax.post)
+    "post_process": "vivjax.post.command",
     "plot_result": "vivjax.post.plots",
+    "SNCurve": "vivjax.post.fatigue",
+    "sn_curve": "vivjax.post.fatigue",
+    "rainflow_cycles": "vivjax.post.fatigue",
+    "miner_damage": "vivjax.post.fatigue",
+    "history_damage": "vivjax.post.fatigue",
+    "fatigue_life": "vivjax.post.fatigue",
+    "combined_life": "vivjax.post.fatigue",
+    "spectral_damage": "vivjax.post.spectral",
     "load_fatigue_config": "vivjax.post.fatigue_config",
     "FatigueConfig": "vivjax.post.fatigue_config",
     # frequency-domain VIV prediction
@@ -135,6 +144,10 @@ _PUBLIC: dict[str, str] = {
     "VIVPrediction": "vivjax.viv.predict",
     "predict_viv_profiles": "vivjax.viv.profiles",
     "VIVProfiles": "vivjax.viv.profiles",
+    # errors
+    "VivjaxError": "vivjax.errors",
+    "UserError": "vivjax.errors",
+    "RunError": "vivjax.errors",
 }
 
 __all__ = ["__version__", *_PUBLIC]

@@ -34,12 +34,13 @@ from vivjax._lazy import lazy_names
 
 #: public name -> module that defines it
 _PUBLIC: dict[str, str] = {
+    # what ``vivjax calibrate`` does
+    "calibrate_main": "vivjax.calibration.commands",
     # config, problem, fit, output
     "CalibrationConfig": "vivjax.calibration.config",
     "CalibrationConfigError": "vivjax.calibration.config",
     "load_calibration_config": "vivjax.calibration.config",
     "parse_calibration_config": "vivjax.calibration.config",
-    "validate_calibration_config": "vivjax.calibration.config",
     "CalibrationProblem": "vivjax.calibration.problem",
     "build_problem": "vivjax.calibration.problem",
     "loss_and_grad": "vivjax.calibration.problem",
@@ -60,7 +61,6 @@ _PUBLIC: dict[str, str] = {
     "noise_check": "vivjax.calibration.noise",
     "fitted_tables": "vivjax.calibration.output",
     "plot_fit": "vivjax.calibration.output",
-    "plots_folder": "vivjax.calibration.output",
     "simulated_observations": "vivjax.calibration.output",
     "write_fit": "vivjax.calibration.output",
     # losses

@@ -11,35 +11,27 @@ stopped. :mod:`vivjax.sweep.plots` draws the response curves and
 :mod:`vivjax.sweep.command` is ``vivjax sweep``.
 
 The subpackage may import :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers`,
-:mod:`vivjax.io` and :mod:`vivjax.post`. Names are loaded on first use, so importing it
-does not import JAX.
+:mod:`vivjax.io` and :mod:`vivjax.post`. The public names below
+(``__all__``) are loaded on first use, so importing it does not import JAX.
 """
 
 from __future__ import annotations
 
-import importlib
+from vivjax._lazy import lazy_names
 
-_PUBLIC = {
+#: public name -> module that defines it
+_PUBLIC: dict[str, str] = {
     "RESPONSES": "vivjax.sweep.config",
-    "SWEEP_SCHEMA": "vivjax.sweep.config",
     "Sweep": "vivjax.sweep.config",
     "load_sweep": "vivjax.sweep.config",
     "parse_sweep": "vivjax.sweep.config",
-    "sweep_markdown": "vivjax.sweep.config",
-    "Plan": "vivjax.sweep.chunks",
-    "make_plan": "vivjax.sweep.chunks",
-    "run_chunk": "vivjax.sweep.chunks",
     "run_sweep": "vivjax.sweep.run",
+    "SweepOutcome": "vivjax.sweep.run",
     "SweepInterrupted": "vivjax.sweep.run",
-    "case_responses": "vivjax.sweep.responses",
-    "sweep_from_args": "vivjax.sweep.command",
-    "add_sweep_arguments": "vivjax.sweep.command",
+    "plot_sweep": "vivjax.sweep.plots",
 }
 
-__all__ = sorted(_PUBLIC)
+__all__ = list(_PUBLIC)
 
 
-def __getattr__(name):
-    if name in _PUBLIC:
-        return getattr(importlib.import_module(_PUBLIC[name]), name)
-    raise AttributeError(f"module 'vivjax.sweep' has no attribute {name!r}")
+__getattr__, __dir__ = lazy_names(__name__, _PUBLIC)

@@ -11,6 +11,24 @@
 - :mod:`~vivjax.viv.command`: ``vivjax viv`` (HDF5 output and summary).
 
 Imports :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers`, :mod:`vivjax.io`
-and :mod:`vivjax.post`; never calibration. Importing this package imports none of its
-modules. Equations: docs/viv.md.
+and :mod:`vivjax.post`; never calibration. The public names below (``__all__``) are loaded
+on first use, so importing this package imports none of its modules. Equations: docs/viv.md.
 """
+
+from __future__ import annotations
+
+from vivjax._lazy import lazy_names
+
+#: public name -> module that defines it
+_PUBLIC: dict[str, str] = {
+    "predict_viv": "vivjax.viv.predict",
+    "VIVPrediction": "vivjax.viv.predict",
+    "predict_viv_profiles": "vivjax.viv.profiles",
+    "VIVProfiles": "vivjax.viv.profiles",
+    "rayleigh_damage_rate": "vivjax.viv.damage",
+}
+
+__all__ = list(_PUBLIC)
+
+
+__getattr__, __dir__ = lazy_names(__name__, _PUBLIC)
