@@ -120,7 +120,7 @@ def non_public_uses(code: str) -> list[str]:
         if rest[0] not in public[ns] or (imported and len(rest) > 1):
             wrong.append(f"line {lineno}: {dotted}")
 
-    aliases = {}
+    aliases = {"vivjax": "vivjax"}  # a fragment of a page may use it without importing it
     try:
         tree = ast.parse(code)
     except SyntaxError:  # a block of signatures: the lines that are Python on their own
