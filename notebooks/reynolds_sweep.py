@@ -646,7 +646,7 @@ print("St |u_n| / D, top [Hz]", np.array2string(f_shed_top, precision=3))
 #   $n f_1$, so a response at 1 Hz is near the 70th mode, a half-wave of about 40 m;
 #   resolving it takes segments of the order of 10 m (a few hundred), which is where a VIV
 #   design study of this riser would start. The 25-segment riser shows how a sweep is set
-#   up and read, at a size that runs in minutes on two cores.
+#   up and read, at a size small enough to run as a test.
 
 # %% [markdown]
 # ### Checks

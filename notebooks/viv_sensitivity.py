@@ -34,8 +34,8 @@
 #
 # The prediction takes the static state and the mode shapes as fixed (docs/viv.md,
 # "Limits"): the gradients are those of the power balance, the stresses and the S-N damage
-# at that state. **Size.** The notebook has one size (about a minute of compilation on two
-# cores); `VIVJAX_NOTEBOOK_FAST=1` changes nothing. Units are SI; lives in years.
+# at that state. **Size.** The notebook has one size; `VIVJAX_NOTEBOOK_FAST=1` changes
+# nothing. Units are SI; lives in years.
 
 # %%
 import time

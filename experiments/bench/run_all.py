@@ -1,7 +1,7 @@
 # ruff: noqa: E501
 """Run the vivjax vs MoorDyn benchmarks, print a table and write results.json.
 
-    python experiments/bench/run_all.py            # everything (a few minutes on 2 cores)
+    python experiments/bench/run_all.py            # everything
     python experiments/bench/run_all.py --quick    # 50 and 100 segments, batch of 8 only
 
 Needs the optional extra ``.[bench]`` (moordyn, moorpy). Method and targets: docs/benchmarks.md.

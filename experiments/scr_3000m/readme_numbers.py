@@ -3,7 +3,7 @@
     python experiments/scr_3000m/readme_numbers.py [--out /tmp/scr]
 
 Runs ``vivjax run`` on ``riser.toml`` (its statics first) and ``vivjax post`` with
-``fatigue.toml`` (about 1 to 3 minutes on two cores), in the folder ``--out``, and prints
+``fatigue.toml``, in the folder ``--out``, and prints
 their summaries: the statics block, the dynamics block (outputs, solver steps, maxima), the
 critical fatigue location and life, and the fatigue figure ``fatigue_life.png``. Then the
 variants ``experiments/scr_3000m/README.md`` quotes: the life from other windows of the
