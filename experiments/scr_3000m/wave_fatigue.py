@@ -6,9 +6,10 @@ With ``--run`` it runs, in ``--out``: ``vivjax sweep sweep_waves.toml`` (one run
 ``riser_waves.toml`` per cell of ``scatter.csv``, each result in ``waves.sweep_cases/``),
 ``vivjax post`` with ``fatigue_waves.toml`` (the cells weighted by their probabilities),
 and the same model in a calm sea (Hs = 0.01 m, so that the vessel barely moves: the current's
-VIV alone) post-processed with the same S-N settings. Without ``--run`` it reads the files already there. It prints the critical
-locations and lives and draws ``figures/wave_fatigue_life.png``: the life along the riser
-from the scatter diagram, from each cell as if it acted all year, and from the calm sea.
+VIV alone) post-processed with the same S-N settings. Without ``--run`` it reads the files
+already there. It prints the critical locations and lives and draws
+``figures/wave_fatigue_life.png``: the life along the riser from the scatter diagram, from
+each cell as if it acted all year, and from the calm sea.
 """
 
 import argparse
