@@ -70,8 +70,14 @@ def main() -> None:
     config = load_config(CONFIG)
     fatigue = load_fatigue_config(FATIGUE)
     t0 = time.perf_counter()
-    model, _ = build_model(config)
-    r = solve_statics(model, initial_positions(config)).position
+    model, settings = build_model(config)
+    r = solve_statics(
+        model,
+        initial_positions(config),
+        tolerance=settings.statics_tolerance,
+        max_iterations=settings.statics_max_iterations,
+        load_steps=settings.statics_load_steps,
+    ).position
     t_statics = time.perf_counter() - t0
     t0 = time.perf_counter()
     # the example's Ca is a constant, so these are the modes predict_viv solves for
