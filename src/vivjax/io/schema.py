@@ -5,10 +5,17 @@ into a plain dict by :func:`read_config_file` and checked against a schema by
 :func:`validate`. A schema is a nested dict whose leaves are :class:`Key` objects; a
 one-element list ``[{...}]`` is an array of tables (``[[name]]`` in TOML); :data:`ANY_TABLE`
 accepts a free-form table whose contents another engine checks (for example a model config
-inline in a sweep). Every problem becomes one line naming the key, the value (shortened)
-and what is allowed, with a did-you-mean for unknown keys; :class:`ConfigError` carries
-them all, so a user sees every mistake of a file at once. :func:`schema_markdown` writes
-the reference tables of ``docs/config.md``.
+inline in a sweep); a :class:`OneOf` takes one of several forms (a number, or a table of
+its own). Beside the scalar and list kinds, a key may take a number or a list of numbers
+(:func:`scalar_or_list`) or an interval ``[start, end]`` (:func:`interval`). Every
+problem becomes one line naming the key, the value (shortened) and what is allowed, with a
+did-you-mean for unknown keys; :class:`ConfigError` carries them all, so a user sees every
+mistake of a file at once. :func:`check` is the best-effort form: it checks every key of
+every table however many are broken, returns the data with :data:`INVALID` in place of
+each broken value, and the problems, so the rules between keys can still run on the sound
+parts (:func:`sound`). :func:`schema_markdown` writes the reference tables of
+``docs/config.md``. :func:`config_format` is the one place a file's suffix decides
+between TOML and YAML.
 
 Loading is defensive: a file that is not UTF-8 text, larger than :data:`MAX_CONFIG_BYTES`,
 a YAML document whose aliases would expand past :data:`MAX_YAML_NODES` nodes ("billion
@@ -33,6 +40,20 @@ from vivjax.errors import UserError
 
 REQUIRED = object()
 ANY_TABLE = object()
+
+
+class _Invalid:
+    """The value of a key that failed its check (best-effort validation, :func:`check`)."""
+
+    def __repr__(self) -> str:
+        return "INVALID"
+
+    def __bool__(self) -> bool:
+        return False
+
+
+#: what :func:`check` puts in place of a value that failed its check.
+INVALID = _Invalid()
 MAX_CONFIG_BYTES = 4 * 1024 * 1024
 MAX_YAML_NODES = 100_000
 #: the largest value of an integer key that gives no ``maximum`` of its own (2^31 - 1): a
@@ -56,8 +77,14 @@ class Key:
     """One config key: kind, default, unit, description and optional bounds or choices.
 
     ``kind`` is one of float, int, bool, str, vec3, floats, strs, node, coefficient, path,
-    number_or_str. ``minimum``/``maximum`` bound numbers (``exclusive_minimum`` and
-    ``exclusive_maximum`` make the bounds strict); ``choices`` lists the allowed strings.
+    number_or_str, scalar_or_list and interval. ``minimum``/``maximum`` bound numbers
+    (``exclusive_minimum`` and ``exclusive_maximum`` make the bounds strict); ``choices``
+    lists the allowed strings.
+
+    ``scalar_or_list``: one ``item`` (``"float"`` or ``"bool"``) or a non-empty list of
+    them, the bounds applying to every entry (:func:`scalar_or_list`). ``interval``: two
+    finite numbers ``[start, end]`` with start < end, named ``labels`` in messages, the
+    bounds applying to both (:func:`interval`).
 
     Every number is finite (NaN and +-inf are refused for every numeric kind, list entries
     included); an int key without a ``maximum`` is bounded by :data:`MAX_INT`.
@@ -72,11 +99,46 @@ class Key:
     exclusive_minimum: bool = False
     maximum: float | None = None
     exclusive_maximum: bool = False
+    item: str = "float"
+    labels: tuple[str, str] = ("start", "end")
+
+
+@dataclass(frozen=True)
+class OneOf:
+    """A key whose value is one of several forms: each option a :class:`Key` or a
+    sub-schema (a dict, for a value written as a table).
+
+    A table value is checked against the first sub-schema option; any other value against
+    the :class:`Key` options in order, the first that accepts it giving the value. When a
+    single option fits the value's shape, its own problem is reported; otherwise one line
+    lists every form allowed. ``default`` is the value of a key left out.
+    """
+
+    options: tuple
+    default: Any = None
+    unit: str = ""
+    doc: str = ""
 
 
 def positive(doc: str, unit: str, default=REQUIRED, strict: bool = True) -> Key:
     """A float key > 0 (``strict``) or >= 0."""
     return Key("float", default, unit, doc, minimum=0.0, exclusive_minimum=strict)
+
+
+def scalar_or_list(item: str, doc: str, unit: str = "", default=REQUIRED, **bounds) -> Key:
+    """A key that takes one ``item`` (``"float"`` or ``"bool"``) or a non-empty list."""
+    return Key("scalar_or_list", default, unit, doc, item=item, **bounds)
+
+
+def interval(
+    doc: str,
+    unit: str = "s",
+    default=None,
+    labels: tuple[str, str] = ("t_start", "t_end"),
+    **bounds,
+) -> Key:
+    """A key ``[start, end]`` of two finite numbers, start < end (a time window by default)."""
+    return Key("interval", default, unit, doc, labels=labels, **bounds)
 
 
 def _part(p) -> str:
@@ -212,14 +274,115 @@ def check_value(key: Key, value, path) -> tuple[Any, str | None]:
             return None, f"{name} = {show(value)}: must be a finite number >= 0"
         value = float(value)
         return (None, p) if (p := _check_bounds(key, value, name)) else (value, None)
+    if kind == "scalar_or_list":
+        return _check_scalar_or_list(key, value, name)
+    if kind == "interval":
+        return _check_interval(key, value, name)
     raise AssertionError(kind)
+
+
+def _expected_scalar_or_list(key: Key) -> str:
+    if key.item == "bool":
+        return "expected true, false or a non-empty list of them"
+    return "expected a number or a non-empty list of numbers"
+
+
+def _check_scalar_or_list(key: Key, value, name: str) -> tuple[Any, str | None]:
+    many = isinstance(value, list | tuple)
+    entries = list(value) if many else [value]
+    if key.item == "bool":
+        if (many and not entries) or not all(isinstance(x, bool) for x in entries):
+            return None, f"{name} = {show(value)}: {_expected_scalar_or_list(key)}"
+        return (list(entries) if many else value), None
+    if (many and not entries) or not all(_is_number(x) for x in entries):
+        return None, f"{name} = {show(value)}: {_expected_scalar_or_list(key)}"
+    if not all(_finite(x) for x in entries):
+        what = "every entry must be a finite number" if many else "must be a finite number"
+        return None, f"{name} = {show(value)}: {what}"
+    values = [float(x) for x in entries]
+    for x in values:
+        if p := _check_bounds(key, x, name):
+            if many:
+                p = p.replace(f"{name} = {show(x)}", f"{name} = {show(value)}: entry {x:g}")
+            return None, p
+    return (values if many else values[0]), None
+
+
+def _check_interval(key: Key, value, name: str) -> tuple[Any, str | None]:
+    start, end = key.labels
+    unit = f" ({key.unit})" if key.unit else ""
+    expected = f"expected [{start}, {end}] with {start} < {end}{unit}"
+    if not (
+        isinstance(value, list | tuple)
+        and len(value) == 2
+        and all(_is_number(x) for x in value)
+        and all(_finite(x) for x in value)
+    ):
+        return None, f"{name} = {show(value)}: {expected}"
+    values = [float(x) for x in value]
+    for x in values:
+        if p := _check_bounds(key, x, name):
+            return None, p.replace(f"{name} = {show(x)}", f"{name} = {show(value)}: entry {x:g}")
+    if not values[0] < values[1]:
+        return None, f"{name} = {show(value)}: {expected}"
+    return values, None
+
+
+_KIND_WORDS = {
+    "float": "a number",
+    "int": "an integer",
+    "bool": "true or false",
+    "str": "a string",
+    "path": "a file name",
+    "vec3": "a list of 3 numbers",
+    "floats": "a non-empty list of numbers",
+    "strs": "a list of strings",
+    "node": "'top', 'bottom' or a node index",
+    "coefficient": "a number, a table name or a file",
+    "number_or_str": "a number, a table name or a file",
+    "interval": "[start, end] with start < end",
+}
+
+
+def kind_words(spec) -> str:
+    """What a key or sub-schema accepts, in words (for messages and the reference)."""
+    if isinstance(spec, dict) or spec is ANY_TABLE:
+        return "a table of keys"
+    if isinstance(spec, OneOf):
+        return " or ".join(kind_words(o) for o in spec.options)
+    if spec.kind == "scalar_or_list":
+        return _expected_scalar_or_list(spec).removeprefix("expected ")
+    if spec.kind == "interval":
+        start, end = spec.labels
+        return f"[{start}, {end}] with {start} < {end}"
+    return _KIND_WORDS.get(spec.kind, spec.kind)
+
+
+def _check_one_of(spec: OneOf, value, path, problems: list[str]):
+    """The value of a :class:`OneOf` key, or :data:`INVALID` with its problems added."""
+    tables = [o for o in spec.options if isinstance(o, dict)]
+    keys = [o for o in spec.options if isinstance(o, Key)]
+    if isinstance(value, dict) and tables:
+        return _validate(tables[0], value, path, problems)
+    found = []
+    for key in keys:
+        checked, problem = check_value(key, value, path)
+        if problem is None:
+            return checked
+        found.append(problem)
+    if len(found) == 1 and not (isinstance(value, dict) and not tables):
+        problems.append(found[0])
+    else:
+        allowed = " or ".join(kind_words(o) for o in spec.options)
+        problems.append(f"{key_name(path)} = {show(value)}: expected {allowed}")
+    return INVALID
 
 
 def _validate(schema, data, path, problems: list[str]):
     if not isinstance(data, dict):
         where = key_name(path) or "the file"
         problems.append(f"{where} = {show(data)}: expected a table of keys")
-        return None
+        return INVALID
     out = {}
     for name in data:
         if name not in schema:
@@ -230,6 +393,7 @@ def _validate(schema, data, path, problems: list[str]):
             value = data.get(name)
             if value is not None and not isinstance(value, dict):
                 problems.append(f"{key_name(sub)} = {show(value)}: expected a table of keys")
+                out[name] = INVALID
             else:
                 out[name] = value
         elif isinstance(spec, dict):
@@ -240,21 +404,51 @@ def _validate(schema, data, path, problems: list[str]):
                 problems.append(
                     f"{key_name(sub)}: expected an array of tables ([[{key_name(sub)}]])"
                 )
+                out[name] = INVALID
                 continue
             out[name] = [
                 _validate(spec[0], item, sub + [i], problems) for i, item in enumerate(items)
             ]
+        elif isinstance(spec, OneOf):
+            out[name] = (
+                _check_one_of(spec, data[name], sub, problems) if name in data else spec.default
+            )
         elif name in data:
             value, problem = check_value(spec, data[name], sub)
             if problem:
                 problems.append(problem)
+                value = INVALID
             out[name] = value
         elif spec.default is REQUIRED:
             what = ", ".join(x for x in (spec.doc, spec.unit) if x)
             problems.append(f"{key_name(sub)}: missing required key ({what})")
+            out[name] = INVALID
         else:
             out[name] = spec.default
     return out
+
+
+def check(schema: dict, raw: Any, *, prefix: tuple = ()) -> tuple[Any, list[str]]:
+    """Best-effort validation: ``(data, problems)``, every key of ``raw`` checked against
+    ``schema`` and defaults filled in, whatever fails its check replaced by
+    :data:`INVALID`; every table and key is checked however many others are broken, so
+    the rules between keys can run on the parts that are sound (:func:`sound`).
+    """
+    problems: list[str] = []
+    data = _validate(schema, {} if raw is None else raw, list(prefix), problems)
+    return data, problems
+
+
+def sound(value) -> bool:
+    """Whether ``value`` (a checked value or table of :func:`check`) holds no
+    :data:`INVALID` anywhere."""
+    if value is INVALID:
+        return False
+    if isinstance(value, dict):
+        return all(sound(v) for v in value.values())
+    if isinstance(value, list):
+        return all(sound(v) for v in value)
+    return True
 
 
 def validate(
@@ -272,8 +466,7 @@ def validate(
 
     **Raises:** :class:`ConfigError` with every problem found.
     """
-    problems: list[str] = []
-    data = _validate(schema, {} if raw is None else raw, list(prefix), problems)
+    data, problems = check(schema, raw, prefix=prefix)
     if not problems and cross_checks is not None:
         cross_checks(data, problems.append)
     if problems:
@@ -336,6 +529,12 @@ def parse_text(text: str, fmt: str, source: str = "the config") -> Any:
     raise ValueError(f"unknown config format {fmt!r}")
 
 
+def config_format(path: str | Path) -> str | None:
+    """``"toml"`` or ``"yaml"`` by the file's suffix (:data:`CONFIG_SUFFIXES`), None for
+    another suffix: the one place a config's format is decided."""
+    return CONFIG_SUFFIXES.get(Path(path).suffix.lower())
+
+
 def read_config_file(path: str | Path, kind: str = "config") -> tuple[Any, str, str]:
     """Read a TOML or YAML file: (raw data, text, format).
 
@@ -348,7 +547,7 @@ def read_config_file(path: str | Path, kind: str = "config") -> tuple[Any, str, 
         raise ConfigError(f"{kind} file {name!r} does not exist")
     if not path.is_file():
         raise ConfigError(f"{kind} file {name!r} is not a file")
-    fmt = CONFIG_SUFFIXES.get(path.suffix.lower())
+    fmt = config_format(path)
     if fmt is None:
         raise ConfigError(f"{kind} file {name!r}: expected a .toml, .yml or .yaml file")
     size = path.stat().st_size
@@ -380,13 +579,24 @@ def schema_markdown(schema: dict, prefix: str = "") -> str:
                 walk(spec, full + ".")
             elif isinstance(spec, list):
                 walk(spec[0], f"{full}[].")
+            elif isinstance(spec, OneOf):
+                default = "-" if spec.default is None else repr(spec.default)
+                rows.append(
+                    f"| `{full}` | {kind_words(spec)} | {spec.unit} | {default} | {spec.doc} |"
+                )
+                for option in spec.options:
+                    if isinstance(option, dict):
+                        walk(option, full + ".")
             else:
                 default = (
                     "required"
                     if spec.default is REQUIRED
                     else ("-" if spec.default is None else repr(spec.default))
                 )
-                kind = spec.kind + (f" ({', '.join(spec.choices)})" if spec.choices else "")
+                kind = spec.kind
+                if kind == "scalar_or_list":
+                    kind = f"{'number' if spec.item == 'float' else spec.item} or list"
+                kind += f" ({', '.join(spec.choices)})" if spec.choices else ""
                 rows.append(f"| `{full}` | {kind} | {spec.unit} | {default} | {spec.doc} |")
 
     walk(schema, prefix)
