@@ -140,3 +140,38 @@ def test_schema_markdown_names_the_new_kinds():
     assert "| `t.window` | interval | s |" in table
     assert "| `t.coefficient` | a number, a table name or a file or a table of keys |" in table
     assert "| `t.coefficient.reynolds` | floats |" in table
+
+
+def test_the_solver_keys_are_one_schema_with_each_configs_defaults():
+    """Model, calibration and synth configs share the solver keys; each keeps its own
+    tolerances, and the solver names are the solvers the simulator has."""
+    from vivjax.calibration.config import SCHEMA as CALIBRATION
+    from vivjax.calibration.synth import TABLE_SCHEMA as SYNTH
+    from vivjax.io.config import SCHEMA as MODEL
+    from vivjax.io.config import SOLVER_NAMES
+    from vivjax.solvers.simulate import SOLVERS
+
+    assert set(SOLVER_NAMES) == set(SOLVERS)
+    tables = (MODEL["simulation"], CALIBRATION["calibration"]["simulation"], SYNTH)
+    defaults = [(t["rtol"].default, t["atol"].default) for t in tables]
+    assert defaults == [(1e-6, 1e-8), (1e-7, 1e-9), (1e-9, 1e-11)]
+    for t in tables:
+        assert t["max_steps"].kind == "int" and t["max_steps"].default is None
+    assert MODEL["simulation"]["solver"].choices == SOLVER_NAMES
+    assert CALIBRATION["calibration"]["simulation"]["solver"].choices == SOLVER_NAMES
+    assert "solver" not in SYNTH
+
+
+def test_every_time_window_is_the_interval_kind():
+    from vivjax.calibration.config import SCHEMA as CALIBRATION
+    from vivjax.calibration.synth import RUN_SCHEMA
+    from vivjax.sweep.config import SWEEP_SCHEMA
+
+    data = CALIBRATION["calibration"]["data"]
+    for key in (
+        data["window"],
+        data["run_windows"].value,
+        RUN_SCHEMA["window"],
+        SWEEP_SCHEMA["sweep"]["responses"]["window"],
+    ):
+        assert key.kind == "interval" and key.labels == ("t_start", "t_end") and key.unit == "s"

@@ -18,7 +18,7 @@ from vivjax.cli import main
 from vivjax.io.config import MAX_STRETCH_STRAIN, SCHEMA, config_warnings, parse_config
 from vivjax.io.record_csv import record_from_csv
 from vivjax.io.records import RecordError
-from vivjax.io.schema import ANY_TABLE, MAX_INT, REQUIRED, ConfigError, Key, validate
+from vivjax.io.schema import ANY_TABLE, MAX_INT, REQUIRED, ConfigError, Key, MapOf, OneOf, validate
 from vivjax.post.fatigue_config import FATIGUE_SCHEMA
 from vivjax.sweep.config import SWEEP_SCHEMA
 
@@ -33,11 +33,25 @@ SCHEMAS = {
     "synth": SYNTH_SCHEMA,
     "synth_inline_table": INLINE_TABLE_SCHEMA,
 }
-NUMERIC = ("float", "int", "coefficient", "number_or_str", "vec3", "floats")
+NUMERIC = (
+    "float",
+    "int",
+    "coefficient",
+    "number_or_str",
+    "vec3",
+    "floats",
+    "interval",
+    "scalar_or_list",
+)
+#: the keys of a one-of that may also be written as a table of their own
+TABLE_FORMS: set = set()
 
 
 def _sample(key: Key):
     """A value the key accepts, from its kind and bounds alone."""
+    if key.kind == "interval":
+        x = 1.0 if key.minimum is None else key.minimum + 1.0
+        return [x, x + 1.0]
     if key.kind in ("float", "int", "coefficient", "number_or_str", "vec3", "floats"):
         x = 1.0 if key.minimum is None else key.minimum + 1.0
         if key.maximum is not None:
@@ -70,13 +84,20 @@ def _minimal(schema: dict) -> dict:
 
 def _numeric_keys(schema: dict, path=()):
     for name, spec in schema.items():
-        if spec is ANY_TABLE:
+        if spec is ANY_TABLE or isinstance(spec, MapOf):
+            continue
+        if isinstance(spec, OneOf):  # its table forms are audited as schemas of their own
+            if any(isinstance(o, dict) for o in spec.options):
+                TABLE_FORMS.add((*path, name))
+            for option in spec.options:
+                if isinstance(option, Key) and option.kind in NUMERIC:
+                    yield (*path, name), option
             continue
         if isinstance(spec, dict):
             yield from _numeric_keys(spec, (*path, name))
         elif isinstance(spec, list):
             yield from _numeric_keys(spec[0], (*path, name, 0))
-        elif spec.kind in NUMERIC:
+        elif spec.kind in NUMERIC and not (spec.kind == "scalar_or_list" and spec.item != "float"):
             yield (*path, name), spec
 
 
@@ -106,6 +127,8 @@ def _minimal_copy(raw):
 
 def _entry(spec: Key, x):
     """``x`` as the key's kind takes a number: an entry of a list for list kinds."""
+    if spec.kind == "interval":
+        return [x, x + 1.0]
     return [x, 0.0, 0.0] if spec.kind == "vec3" else [x] if spec.kind == "floats" else x
 
 
@@ -135,8 +158,12 @@ def test_every_numeric_key_refuses_nan_inf_huge_and_wrong_types(which, path, spe
     bad = [float("nan"), float("inf"), float("-inf"), 10**400, True, [1.0, "a"], {"a": 1}]
     if spec.kind not in ("coefficient", "number_or_str"):
         bad.append("abc")
-    if spec.kind in ("vec3", "floats"):
+    if spec.kind in ("vec3", "floats", "scalar_or_list"):
         bad += [[], [float("nan")] * 3, [float("inf")] * 3]
+    if spec.kind == "interval":
+        bad += [[], [float("nan"), 1.0], [0.0, float("inf")], [2.0, 1.0], [1.0, 2.0, 3.0]]
+    if path in TABLE_FORMS:  # a table is the other form, checked key by key
+        bad.remove({"a": 1})
     if not _in_bounds(spec, huge):
         bad.append(_entry(spec, huge))
     if not _in_bounds(spec, -huge):

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,23 +39,24 @@ from vivjax.calibration.parameters import (
 )
 from vivjax.calibration.setups import CHANNELS, ORIENTATIONS
 from vivjax.io.build import unsupplied_axes
-from vivjax.io.config import MAX_SEGMENTS
+from vivjax.io.config import MAX_SEGMENTS, solver_keys
 from vivjax.io.config import SCHEMA as MODEL_SCHEMA
 from vivjax.io.schema import (
-    ANY_TABLE,
+    INVALID,
     REQUIRED,
     ConfigError,
     Key,
-    key_name,
+    MapOf,
+    check,
+    interval,
     parse_text,
     read_config_file,
-    show,
-    validate,
+    scalar_or_list,
+    sound,
 )
 from vivjax.io.schema import positive as _pos
 from vivjax.io.tables import resolve_coefficient
 from vivjax.physics.coefficients import AXIS_NAMES, COEFFICIENT_KEYS
-from vivjax.solvers.simulate import SOLVERS
 
 __all__ = [
     "ALL_TERMS",
@@ -106,10 +106,12 @@ PARAMETER_SCHEMA: dict = {
         )
         for axis in AXIS_NAMES[1:]
     },
-    "initial": Key(
-        "float", 1.0, "", "starting value (a list: one per grid point, C order, reynolds slowest)"
+    "initial": scalar_or_list(
+        "float",
+        "starting value (a list: one per grid point, C order, reynolds slowest)",
+        default=1.0,
     ),
-    "free": Key("bool", True, "", "fit the value (a list: one flag per grid point)"),
+    "free": scalar_or_list("bool", "fit the value (a list: one flag per grid point)", default=True),
     "bounds": Key("floats", None, "", "[lo, hi] of the 'bounded' transform"),
     "transform": Key(
         "str",
@@ -172,13 +174,13 @@ SCHEMA: dict = {
         },
         "hydrodynamics": MODEL_SCHEMA["hydrodynamics"],
         "data": {
-            "window": Key(
-                "floats",
-                None,
-                "s",
-                "[t_start, t_end] of the fitted samples, record time (default: every sample)",
+            "window": interval(
+                "[t_start, t_end] of the fitted samples, record time (default: every sample)"
             ),
-            "run_windows": ANY_TABLE,
+            "run_windows": MapOf(
+                interval("[t_start, t_end] of the run's fitted samples, record time"),
+                "the window of a run by its name (instead of data.window and the record's)",
+            ),
             "max_samples": Key(
                 "int", 400, "", "samples of a run at most (every k-th is kept)", minimum=4
             ),
@@ -199,16 +201,12 @@ SCHEMA: dict = {
             ),
         },
         "simulation": {
-            "solver": Key("str", "dopri5", "", "time integrator", choices=tuple(SOLVERS)),
-            "rtol": _pos("relative tolerance of the step controller", "", 1.0e-7),
-            "atol": _pos("absolute tolerance of the step controller", "", 1.0e-9),
-            "max_steps": Key(
-                "int",
-                None,
-                "",
-                "step budget of each solve (default: from the "
+            **solver_keys(
+                rtol=1.0e-7,
+                atol=1.0e-9,
+                max_steps_doc="step budget of each solve (default: from the "
                 "model and the simulated span, as for `vivjax run`)",
-                minimum=1,
+                solver_doc="time integrator",
             ),
             "runs_per_batch": Key(
                 "int",
@@ -401,84 +399,6 @@ class CalibrationConfig:
 
 # --- validation ----------------------------------------------------------------------------
 
-_PARAMS = ("calibration", "parameters")
-
-
-def _is_flag(x) -> bool:
-    return isinstance(x, bool)
-
-
-def _shaped(raw, add):
-    """The schema fitted to how ``raw`` writes its parameters, and a copy of ``raw`` without
-    list-form ``free`` flags (which the engine has no kind for; they are checked here).
-
-    Returns ``(schema, raw copy, {key: free list})``.
-    """
-    if not isinstance(raw, dict) or not isinstance(raw.get("calibration"), dict):
-        return SCHEMA, raw, {}
-    cal = dict(raw["calibration"])
-    params = cal.get("parameters")
-    if not isinstance(params, dict):
-        return SCHEMA, raw, {}
-    schema_params = dict(SCHEMA["calibration"]["parameters"])
-    params = dict(params)
-    free_lists = {}
-    for key, p in params.items():
-        if key not in schema_params or not isinstance(p, dict):
-            continue
-        p = dict(p)
-        if isinstance(p.get("initial"), list):
-            schema_params[key] = dict(schema_params[key])
-            schema_params[key]["initial"] = Key(
-                "floats", 1.0, "", "starting values, one per grid point"
-            )
-        if isinstance(p.get("free"), list):
-            flags = p.pop("free")
-            if flags and all(_is_flag(x) for x in flags):
-                free_lists[key] = flags
-            else:
-                add(
-                    f"calibration.parameters.{key}.free = {flags!r}: expected true, false or "
-                    "a non-empty list of them"
-                )
-        params[key] = p
-    cal["parameters"] = params
-    schema = dict(SCHEMA)
-    schema["calibration"] = dict(SCHEMA["calibration"]) | {"parameters": schema_params}
-    return schema, {**raw, "calibration": cal}, free_lists
-
-
-_BROKEN = object()  # a section with a problem of its own
-
-
-def _sections(schema, raw) -> dict:
-    """Each ``[calibration]`` key or table validated on its own (:data:`_BROKEN` where it has
-    a problem), so the rules of the sound parts run even when another part is broken.
-    Parameters are validated one by one: ``{"parameters": {key: data or _BROKEN}}``."""
-    cal = raw.get("calibration") if isinstance(raw, dict) else None
-    cal = cal if isinstance(cal, dict) else {}
-    out = {}
-    for name, spec in schema["calibration"].items():
-        if name == "parameters":
-            params = cal.get(name)
-            params = params if isinstance(params, dict) else {}
-            out[name] = {
-                key: _try(spec[key], p, (*_PARAMS, key)) for key, p in params.items() if key in spec
-            }
-        elif isinstance(spec, dict):
-            out[name] = _try(spec, cal.get(name, {}), ("calibration", name))
-        else:
-            sub = _try({name: spec}, {name: cal[name]} if name in cal else {}, ("calibration",))
-            out[name] = sub if sub is _BROKEN else sub[name]
-    return out
-
-
-def _try(schema, raw, prefix):
-    try:
-        return validate(schema, raw, prefix=prefix)
-    except ConfigError:
-        return _BROKEN
-
 
 def parameter_spec(key: str, p: dict, add) -> ParameterSpec | None:
     """The :class:`ParameterSpec` of a validated ``[calibration.parameters.<key>]`` table;
@@ -517,10 +437,11 @@ def parameter_spec(key: str, p: dict, add) -> ParameterSpec | None:
     return None if problems else spec
 
 
-def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[ParameterSpec, ...]:
-    """The rules between keys, on the sections that are valid; returns the parameter specs."""
+def _rules(sec: dict, raw, base_dir: Path, add) -> tuple[ParameterSpec, ...]:
+    """The rules between keys, on the tables and keys that are sound (:func:`sound`);
+    returns the parameter specs."""
     cal_raw = raw.get("calibration") if isinstance(raw, dict) else None
-    if sec["records"] is not _BROKEN and not sec["records"]:
+    if sound(sec["records"]) and not sec["records"]:
         add("calibration.records = []: list at least one record file (relative to the config)")
     if isinstance(cal_raw, dict) and cal_raw.get("parameters", {}) == {}:
         add(
@@ -530,15 +451,13 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
         )
     specs = []
     for key, p in sec["parameters"].items():
-        if p is _BROKEN:
+        if not sound(p):
             continue
-        if key in free_lists:
-            p = {**p, "free": free_lists[key]}
         spec = parameter_spec(key, p, add)
         if spec is not None:
             specs.append(spec)
     hydro = sec["hydrodynamics"]
-    if hydro is not _BROKEN:
+    if sound(hydro):
         lift_name = hydro["lift_model"]["model"]
         for key in sec["parameters"]:
             if key in LIFT_CONSTANT_KEYS and lift_name != "wake_oscillator":
@@ -575,30 +494,8 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
                     problem := unsupplied_axes(key, axes, lift_name, lift_key)
                 ):
                     add(f"calibration.hydrodynamics.{key} = {hydro[key]!r}: {problem}")
-    data = sec["data"]
-    if data is not _BROKEN and data["window"] is not None:
-        w = data["window"]
-        if len(w) != 2 or not w[0] < w[1]:
-            add(
-                f"calibration.data.window = {w!r}: expected [t_start, t_end] with "
-                "t_start < t_end (s)"
-            )
-    if data is not _BROKEN and data["run_windows"] is not None:
-        for name, w in data["run_windows"].items():
-            ok = (
-                isinstance(w, list | tuple)
-                and len(w) == 2
-                and all(isinstance(x, int | float) and not isinstance(x, bool) for x in w)
-                and all(math.isfinite(x) for x in w)
-                and w[0] < w[1]
-            )
-            if not ok:
-                add(
-                    f"calibration.data.run_windows.{key_name([name])} = {show(w)}: expected "
-                    "[t_start, t_end] with t_start < t_end (s)"
-                )
     loss = sec["loss"]
-    if loss is not _BROKEN:
+    if sound(loss):
         if not loss["terms"]:
             add(f"calibration.loss.terms = []: name at least one of {', '.join(ALL_TERMS)}")
         if loss["channels"] == []:
@@ -624,25 +521,18 @@ def validate_calibration_config(
     **Raises:** :class:`CalibrationConfigError` listing every problem: the keys of every
     table, and the rules of each table that is valid on its own.
     """
-    problems: list[str] = []
-    schema, shaped, free_lists = _shaped(raw, problems.append)
-    data = None
-    try:
-        data = validate(schema, shaped, source=source)
-    except ConfigError as err:
-        problems += err.problems
-    if data is not None:
-        cal = data["calibration"]
-        given = shaped["calibration"].get("parameters", {})
+    data, problems = check(SCHEMA, raw)
+    cal = data.get("calibration") if isinstance(data, dict) else INVALID
+    if not isinstance(cal, dict):
+        raise CalibrationConfigError(problems, source)
+    given = (raw.get("calibration") or {}).get("parameters")
+    if isinstance(cal["parameters"], dict) and isinstance(given, dict):
         cal["parameters"] = {k: v for k, v in cal["parameters"].items() if k in given}
-        sec = cal
     else:
-        sec = _sections(schema, shaped)
-    specs = _rules(sec, free_lists, shaped, Path(base_dir), problems.append)
+        cal["parameters"] = {}
+    specs = _rules(cal, raw, Path(base_dir), problems.append)
     if problems:
         raise CalibrationConfigError(problems, source)
-    for key, flags in free_lists.items():
-        data["calibration"]["parameters"][key]["free"] = flags
     return data, specs
 
 

@@ -87,11 +87,20 @@ from vivjax.calibration.setups import (
     rigid_cylinder_model,
     set_lift_modes,
 )
-from vivjax.io.config import MAX_SEGMENTS
+from vivjax.io.config import MAX_SEGMENTS, solver_keys
 from vivjax.io.config import SCHEMA as MODEL_CONFIG_SCHEMA
 from vivjax.io.files import claim_output, named_files
 from vivjax.io.records import ModelInfo, Record, Run, write_record
-from vivjax.io.schema import ANY_TABLE, REQUIRED, ConfigError, Key, read_config_file, validate
+from vivjax.io.schema import (
+    ANY_TABLE,
+    REQUIRED,
+    ConfigError,
+    Key,
+    OneOf,
+    interval,
+    read_config_file,
+    validate,
+)
 from vivjax.io.schema import positive as _pos
 from vivjax.io.tables import resolve_coefficient
 from vivjax.physics.coefficients import COEFFICIENT_KEYS, CoefficientTable
@@ -205,9 +214,7 @@ RUN_SCHEMA: dict = {
         "speeds": Key("floats", None, "m/s", "table: speeds at the depths"),
     },
     "duration": _pos("simulated time of this run (default synth.duration)", "s", None),
-    "window": Key(
-        "floats", None, "s", "[t_start, t_end] stored as the run's window attribute (optional)"
-    ),
+    "window": interval("[t_start, t_end] stored as the run's window attribute (optional)"),
     "amplitude": _pos("forced_cf: amplitude A of y = A sin(2 pi t / T + phase)", "m", None),
     "period": _pos("forced_cf: period T", "s", None),
     "phase_deg": Key("float", 0.0, "deg", "forced_cf: phase"),
@@ -224,6 +231,17 @@ INLINE_TABLE_SCHEMA: dict = {
         exclusive_minimum=True,
     ),
     "values": Key("floats", REQUIRED, "", "coefficient at each grid point", minimum=0.0),
+}
+
+#: ``[synth.hydrodynamics]``: the model config's ``[hydrodynamics]``, a coefficient also an
+#: inline table (:data:`INLINE_TABLE_SCHEMA`).
+HYDRODYNAMICS_SCHEMA: dict = MODEL_CONFIG_SCHEMA["hydrodynamics"] | {
+    key: OneOf(
+        (MODEL_CONFIG_SCHEMA["hydrodynamics"][key], INLINE_TABLE_SCHEMA),
+        MODEL_CONFIG_SCHEMA["hydrodynamics"][key].default,
+        doc=MODEL_CONFIG_SCHEMA["hydrodynamics"][key].doc + ", or an inline {reynolds, values}",
+    )
+    for key in COEFFICIENT_KEYS
 }
 
 #: The ``[synth]`` table.
@@ -246,38 +264,23 @@ TABLE_SCHEMA: dict = {
         "int", 12, "", "flexible risers: segments of the model", minimum=2, maximum=MAX_SEGMENTS
     ),
     "orientation": Key("str", "vertical", "", "flexible risers: orientation", choices=ORIENTATIONS),
-    "rtol": _pos("relative tolerance of the step controller", "", 1.0e-9),
-    "atol": _pos("absolute tolerance of the step controller", "", 1.0e-11),
-    "max_steps": Key(
-        "int",
-        None,
-        "",
-        "step budget of each solve (default: from the model and the run's duration)",
-        minimum=1,
+    **solver_keys(
+        rtol=1.0e-9,
+        atol=1.0e-11,
+        max_steps_doc="step budget of each solve (default: from the model and the run's duration)",
+        solver_doc=None,
     ),
     "model": MODEL_SCHEMA,
     "environment": {
         "water_density": _pos("water density", "kg/m3", 1000.0),
         "kinematic_viscosity": _pos("kinematic viscosity", "m2/s", 1.0e-6),
     },
-    "hydrodynamics": MODEL_CONFIG_SCHEMA["hydrodynamics"],
+    "hydrodynamics": HYDRODYNAMICS_SCHEMA,
     "runs": [RUN_SCHEMA],
 }
 
 #: A synth config file: one table ``[synth]``.
 SCHEMA: dict = {"synth": TABLE_SCHEMA}
-
-
-def _table_schema(synth) -> dict:
-    """:data:`TABLE_SCHEMA` with the inline tables of ``synth``'s hydrodynamics allowed."""
-    hydro = synth.get("hydrodynamics") if isinstance(synth, dict) else None
-    if not isinstance(hydro, dict):
-        return TABLE_SCHEMA
-    inline = [k for k in COEFFICIENT_KEYS if isinstance(hydro.get(k), dict)]
-    if not inline:
-        return TABLE_SCHEMA
-    schema_hydro = dict(TABLE_SCHEMA["hydrodynamics"]) | {k: INLINE_TABLE_SCHEMA for k in inline}
-    return TABLE_SCHEMA | {"hydrodynamics": schema_hydro}
 
 
 def _rules(base_dir: Path):
@@ -362,9 +365,6 @@ def _rules(base_dir: Path):
                 elif not forced and run[key] is not None:
                     add(f"{where}.{key} = {run[key]!r}: only for dof = 'forced_cf'")
             duration = run["duration"] or s["duration"]
-            w = run["window"]
-            if w is not None and (len(w) != 2 or not w[0] < w[1]):
-                add(f"{where}.window = {w!r}: expected [t_start, t_end] with t_start < t_end (s)")
             samples = int(round(duration / s["sample_interval"])) + 1
             if samples < 4:
                 add(
@@ -454,7 +454,7 @@ def validate_synth_table(
     """
     try:
         return validate(
-            _table_schema(synth), synth, _rules(Path(base_dir)), prefix=("synth",), source=source
+            TABLE_SCHEMA, synth, _rules(Path(base_dir)), prefix=("synth",), source=source
         )
     except ConfigError as err:
         raise CalibrationConfigError(err.problems, source) from None

@@ -160,6 +160,34 @@ ZONE_SCHEMA = {
 }
 
 
+#: the time integrators of ``simulation.solver`` (:data:`vivjax.solvers.simulate.SOLVERS`).
+SOLVER_NAMES = ("dopri5", "tsit5", "dopri8", "heun", "bosh3", "kvaerno5", "verlet", "imex")
+
+#: what ``simulation.solver`` of a model config means.
+SOLVER_DOC = (
+    "time integrator: diffrax's adaptive Runge-Kutta "
+    "solvers; `verlet` (velocity Verlet, one force evaluation per step, "
+    "constant step under the axial stability limit); `imex` (axial springs "
+    "implicit, the rest Verlet: steps far above the axial limit on long "
+    "risers); see docs/theory.md"
+)
+
+
+def solver_keys(
+    rtol: float, atol: float, max_steps_doc: str, solver_doc: str | None = SOLVER_DOC
+) -> dict:
+    """The solver keys every config shares (model ``[simulation]``, calibration
+    ``[calibration.simulation]``, ``[synth]``): ``solver`` (left out where ``solver_doc``
+    is None), ``rtol``, ``atol`` and ``max_steps``, each config with its own defaults."""
+    keys = {}
+    if solver_doc is not None:
+        keys["solver"] = Key("str", "dopri5", "", solver_doc, choices=SOLVER_NAMES)
+    keys["rtol"] = _pos("relative tolerance of the step controller", "", rtol)
+    keys["atol"] = _pos("absolute tolerance of the step controller", "", atol)
+    keys["max_steps"] = Key("int", None, "", max_steps_doc, minimum=1)
+    return keys
+
+
 SCHEMA: dict = {
     "description": Key("str", "", "", "a one-line description of the model (figure titles)"),
     "environment": {
@@ -562,19 +590,12 @@ SCHEMA: dict = {
     "simulation": {
         "duration": _pos("simulated time", "s", 300.0),
         "output_interval": _pos("time between saved states", "s", 0.5),
-        "solver": Key(
-            "str",
-            "dopri5",
-            "",
-            "time integrator: diffrax's adaptive Runge-Kutta "
-            "solvers; `verlet` (velocity Verlet, one force evaluation per step, "
-            "constant step under the axial stability limit); `imex` (axial springs "
-            "implicit, the rest Verlet: steps far above the axial limit on long "
-            "risers); see docs/theory.md",
-            choices=("dopri5", "tsit5", "dopri8", "heun", "bosh3", "kvaerno5", "verlet", "imex"),
+        **solver_keys(
+            rtol=1.0e-6,
+            atol=1.0e-8,
+            max_steps_doc="cap on solver steps per chunk (default: scales with "
+            "the chunk duration and the axial wave time step)",
         ),
-        "rtol": _pos("relative tolerance of the step controller", "", 1.0e-6),
-        "atol": _pos("absolute tolerance of the step controller", "", 1.0e-8),
         "time_step": _pos(
             "constant time step; default for `verlet` 0.9 of its stability "
             "limit (2 / omega_max undamped, less with damping; estimated from the "
@@ -583,14 +604,6 @@ SCHEMA: dict = {
             "adaptive step",
             "s",
             None,
-        ),
-        "max_steps": Key(
-            "int",
-            None,
-            "",
-            "cap on solver steps per chunk (default: scales with "
-            "the chunk duration and the axial wave time step)",
-            minimum=1,
         ),
         "chunk_outputs": Key(
             "int",

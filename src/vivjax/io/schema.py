@@ -120,6 +120,16 @@ class OneOf:
     doc: str = ""
 
 
+@dataclass(frozen=True)
+class MapOf:
+    """A table of keys the user names (runs, sensors), each value checked by ``value``
+    (a :class:`Key`); left out, the key is ``default``."""
+
+    value: Key
+    doc: str = ""
+    default: Any = None
+
+
 def positive(doc: str, unit: str, default=REQUIRED, strict: bool = True) -> Key:
     """A float key > 0 (``strict``) or >= 0."""
     return Key("float", default, unit, doc, minimum=0.0, exclusive_minimum=strict)
@@ -346,7 +356,7 @@ _KIND_WORDS = {
 
 def kind_words(spec) -> str:
     """What a key or sub-schema accepts, in words (for messages and the reference)."""
-    if isinstance(spec, dict) or spec is ANY_TABLE:
+    if isinstance(spec, dict) or spec is ANY_TABLE or isinstance(spec, MapOf):
         return "a table of keys"
     if isinstance(spec, OneOf):
         return " or ".join(kind_words(o) for o in spec.options)
@@ -356,6 +366,20 @@ def kind_words(spec) -> str:
         start, end = spec.labels
         return f"[{start}, {end}] with {start} < {end}"
     return _KIND_WORDS.get(spec.kind, spec.kind)
+
+
+def _check_map(spec: MapOf, value, path, problems: list[str]):
+    if not isinstance(value, dict):
+        problems.append(f"{key_name(path)} = {show(value)}: expected a table of keys")
+        return INVALID
+    out = {}
+    for name, entry in value.items():
+        checked, problem = check_value(spec.value, entry, [*path, name])
+        if problem:
+            problems.append(problem)
+            checked = INVALID
+        out[name] = checked
+    return out
 
 
 def _check_one_of(spec: OneOf, value, path, problems: list[str]):
@@ -409,6 +433,10 @@ def _validate(schema, data, path, problems: list[str]):
             out[name] = [
                 _validate(spec[0], item, sub + [i], problems) for i, item in enumerate(items)
             ]
+        elif isinstance(spec, MapOf):
+            out[name] = (
+                _check_map(spec, data[name], sub, problems) if name in data else spec.default
+            )
         elif isinstance(spec, OneOf):
             out[name] = (
                 _check_one_of(spec, data[name], sub, problems) if name in data else spec.default
@@ -579,6 +607,9 @@ def schema_markdown(schema: dict, prefix: str = "") -> str:
                 walk(spec, full + ".")
             elif isinstance(spec, list):
                 walk(spec[0], f"{full}[].")
+            elif isinstance(spec, MapOf):
+                kind = f"table of {spec.value.kind}"
+                rows.append(f"| `{full}.<name>` | {kind} | {spec.value.unit} | - | {spec.doc} |")
             elif isinstance(spec, OneOf):
                 default = "-" if spec.default is None else repr(spec.default)
                 rows.append(

@@ -41,6 +41,8 @@ from vivjax.io.schema import (
     REQUIRED,
     Key,
     check_value,
+    config_format,
+    interval,
     parse_text,
     read_config_file,
     schema_markdown,
@@ -161,10 +163,7 @@ SWEEP_SCHEMA: dict = {
             choices=("product", "zip"),
         ),
         "responses": {
-            "window": Key(
-                "floats",
-                None,
-                "s",
+            "window": interval(
                 "[t_start, t_end] the responses are taken over, "
                 "after the start-up transient; default the last half of "
                 "simulation.duration",
@@ -450,12 +449,6 @@ def _structure_checks(raw: dict):
                     f"sweep.parameters.{i}: the same key as sweep.parameters.{seen[ident]} ({name})"
                 )
             seen.setdefault(ident, i)
-        w = s["responses"]["window"]
-        if w is not None and (len(w) != 2 or w[0] >= w[1]):
-            add(
-                f"sweep.responses.window = {show(w)}: expected [t_start, t_end] with "
-                "t_start < t_end"
-            )
         keep = s["responses"]["keep"]
         if keep is not None and not keep:
             add("sweep.responses.keep = []: name at least one response (or leave keep out for all)")
@@ -655,7 +648,7 @@ def parse_sweep(
             except ConfigError as err:
                 raise ConfigError(_model_problem_lines(err, "sweep.base: "), source) from None
         else:
-            base_fmt = "yaml" if base_path.suffix.lower() in (".yml", ".yaml") else "toml"
+            base_fmt = config_format(base_path) or "toml"
             base_raw = parse_text(base_text, base_fmt, str(base_path))
         base_source, base_dir, prefix = str(base_path), base_path.parent, f"{base_path}: "
     else:
