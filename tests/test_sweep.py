@@ -461,3 +461,23 @@ def test_command_lines(tmp_path, capsys, monkeypatch):
 def test_docs_hold_the_generated_reference():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "sweep.md").read_text()
     assert doc.endswith(sweep_markdown()), "regenerate docs/sweep.md from sweep_markdown()"
+
+
+def test_a_worker_gets_the_validated_sweep_without_parsing_it(tmp_path, monkeypatch):
+    """The payload of the Dask tasks is the validated sweep: pickled and back it is the
+    same sweep, and no text is parsed or file read on the worker."""
+    import pickle
+
+    from vivjax.sweep import config as sweep_config
+
+    sweep = load(tmp_path, MAIN)
+    payload = pickle.loads(pickle.dumps(sweep.payload()))
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the worker parsed the sweep again")
+
+    monkeypatch.setattr(sweep_config, "parse_sweep", refuse)
+    again = sweep_config.sweep_from_payload(payload)
+    assert again == sweep
+    assert again.case_config(1).data == sweep.case_config(1).data
+    assert sweep.case_config(1).text == ""  # built from the validated data, no TOML written

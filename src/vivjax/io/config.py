@@ -932,7 +932,8 @@ def config_warnings(cfg: dict) -> list[str]:
 
 @dataclass(frozen=True)
 class Config:
-    """A validated config: the nested dict with defaults filled in, its source text and the
+    """A validated config: the nested dict with defaults filled in, its source text (what a
+    results file stores; empty for a config built from data that no file stores) and the
     folder relative paths are resolved against."""
 
     data: dict
@@ -955,12 +956,11 @@ def parse_config(text: str, fmt: str = "toml", base_dir: Path | str = ".") -> Co
     return Config(data=data, text=text, base_dir=Path(base_dir))
 
 
-def config_from_dict(raw: dict, base_dir: Path | str = ".", text: str | None = None) -> Config:
-    """A validated :class:`Config` from plain data; ``text`` defaults to its TOML form."""
-    data = validate_config(raw)
-    if text is None:
-        text = dict_to_toml(raw)
-    return Config(data=data, text=text, base_dir=Path(base_dir))
+def config_from_dict(raw: dict, base_dir: Path | str = ".", text: str = "") -> Config:
+    """A validated :class:`Config` from plain data, built from the validated data (no text
+    is written or parsed). ``text`` is what a results file stores as the config: give it
+    (for example ``dict_to_toml(raw)``) where a file is written; empty otherwise."""
+    return Config(data=validate_config(raw), text=text, base_dir=Path(base_dir))
 
 
 def load_config(path: str | Path) -> Config:

@@ -131,7 +131,7 @@ def _static_change(sweep: Sweep, c: int, switched) -> str:
             trial = list(base_values)
             trial[i] = values[i]
             raw = apply_values(sweep.base_raw, sweep.base.data, sweep.parameters, trial)
-            m, _ = build_model(config_from_dict(raw, sweep.base.base_dir, text=""))
+            m, _ = build_model(config_from_dict(raw, sweep.base.base_dir))
             m = with_switches(
                 m,
                 damped=switched[0].section.damped,

@@ -328,7 +328,7 @@ class Sweep:
         return apply_values(self.base_raw, self.base.data, self.parameters, self.case_values(c))
 
     def case_config(self, c: int) -> Config:
-        return config_from_dict(self.case_raw(c), self.base.base_dir, text="")
+        return config_from_dict(self.case_raw(c), self.base.base_dir)
 
     def describe(self, c: int) -> str:
         """``key = value, ...`` of case ``c``."""
@@ -337,14 +337,9 @@ class Sweep:
         )
 
     def payload(self) -> dict:
-        """What a worker needs to rebuild this sweep (:func:`parse_sweep` arguments)."""
-        return {
-            "text": self.text,
-            "fmt": self.fmt,
-            "source": self.source,
-            "folder": self.folder,
-            "base_text": self.base_text,
-        }
+        """What a worker needs to run chunks of this sweep (:func:`sweep_from_payload`): the
+        validated sweep itself, so a worker reads no file and validates nothing again."""
+        return {"sweep": self}
 
     @property
     def duration(self) -> float:
@@ -622,6 +617,20 @@ def _checked_values(values, spec: Key, key: str, where: str, add) -> tuple | Non
 
 def _model_problem_lines(err: ConfigError, prefix: str) -> list[str]:
     return [f"{prefix}{line}" for line in err.problems]
+
+
+def sweep_from_payload(payload: dict) -> Sweep:
+    """The sweep of :meth:`Sweep.payload`; a payload of the sweep's texts (``text``,
+    ``fmt``, ``folder``, ``source``, ``base_text``) is parsed and validated."""
+    if "sweep" in payload:
+        return payload["sweep"]
+    return parse_sweep(
+        payload["text"],
+        payload["fmt"],
+        payload["folder"],
+        payload["source"],
+        base_text=payload["base_text"],
+    )
 
 
 def parse_sweep(

@@ -2,7 +2,7 @@
 
 ``--workers N`` starts a local cluster of worker processes, ``--scheduler
 tcp://HOST:8786`` connects to a running one (:func:`vivjax.workers.dask_client`). Each chunk
-is one task, :func:`chunk_task` (the sweep's texts, the chunk index and the plan as plain
+is one task, :func:`chunk_task` (the validated sweep, the chunk index and the plan as plain
 data; it returns the chunk's responses as NumPy arrays). The task sets its worker up
 first (:func:`vivjax.workers.worker_setup`: float64, the persistent compilation cache of
 ``VIVJAX_CACHE_DIR``), so the workers of a machine compile each chunk shape once between
@@ -43,16 +43,9 @@ def chunk_task(payload: dict, index: int, plan: dict) -> dict:
     ``plan`` (:meth:`Plan.as_dict`) on this worker; the responses as NumPy arrays."""
     _worker_setup()
     from vivjax.sweep.chunks import Plan, run_chunk
-    from vivjax.sweep.config import parse_sweep
+    from vivjax.sweep.config import sweep_from_payload
 
-    sweep = parse_sweep(
-        payload["text"],
-        payload["fmt"],
-        payload["folder"],
-        payload["source"],
-        base_text=payload["base_text"],
-    )
-    return run_chunk(sweep, index, Plan(**plan))
+    return run_chunk(sweep_from_payload(payload), index, Plan(**plan))
 
 
 def chunk_results(
