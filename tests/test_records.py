@@ -703,3 +703,20 @@ def test_noise_std_of_an_unmeasured_channel_is_refused(tmp_path):
     )
     with pytest.raises(RecordError, match="noise_std of 'displacement_il', which the run does not"):
         write_record(tmp_path / "x.h5", dataclasses.replace(record, runs=(run,)))
+
+
+def test_record_attribute_rules_are_schemas_that_match_the_reference_table():
+    """The attributes' rules are config-engine keys; docs/records.md gives each the same
+    unit and the same bound (> 0 or >= 0)."""
+    from vivjax.io.records import ENVIRONMENT_ATTRS, MODEL_ATTRS, RUN_ATTRS
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "records.md").read_text()
+    groups = {"/model": MODEL_ATTRS, "/environment": ENVIRONMENT_ATTRS, "/runs/<name>": RUN_ATTRS}
+    for group, keys in groups.items():
+        for name, key in keys.items():
+            (row,) = [r for r in doc.splitlines() if r.startswith(f"| `{group}` `{name}` |")]
+            cells = [c.strip() for c in row.split("|")]
+            assert cells[5] == key.unit, (name, cells[5], key.unit)
+            if key.kind == "float":
+                bound = ">" if key.exclusive_minimum else ">="
+                assert f"{bound} 0" in cells[6], (name, cells[6])

@@ -31,13 +31,18 @@ the file; :func:`read_record` raises :class:`RecordError` with all of them;
 in-memory mirror of the file tree (``_Group``/``_Dataset``), so the CSV import
 (:mod:`vivjax.io.record_csv`) checks what it read with the same rules.
 
-Imports nothing from vivjax.
+The attributes of the root, ``/model``, ``/environment`` and each run are schemas of the
+config engine (:data:`ROOT_ATTRS`, :data:`MODEL_ATTRS`, :data:`ENVIRONMENT_ATTRS`,
+:data:`RUN_ATTRS`: :class:`vivjax.io.schema.Key` objects); the engine's checks decide what
+a value may be, and its did-you-mean (:func:`vivjax.io.schema.suggest`) names the closest
+known name of an unknown one.
+
+Imports :mod:`vivjax.errors` and the config engine :mod:`vivjax.io.schema`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import os
 import uuid
@@ -50,6 +55,7 @@ import h5py
 import numpy as np
 
 from vivjax.errors import UserError
+from vivjax.io.schema import REQUIRED, Key, check_value, interval, positive, suggest
 
 __all__ = [
     "ModelInfo",
@@ -70,24 +76,58 @@ _BOTH = frozenset(_KINDS)
 _DOFS = ("fixed", "cf", "cf_il", "forced_cf")
 _PROFILE_UNITS = "m, m/s"
 
-# Model attributes: name -> (rule, kinds). Rules: "positive", "non_negative", "dof".
-_MODEL_ATTRS: dict[str, tuple[str, frozenset[str]]] = {
-    "diameter": ("positive", _BOTH),
-    "length": ("positive", _BOTH),
-    "mass": ("positive", _BOTH),
-    "mass_per_length": ("positive", _BOTH),
-    "dof": ("dof", frozenset({_RIGID})),
-    "stiffness_cf": ("positive", frozenset({_RIGID})),
-    "stiffness_il": ("positive", frozenset({_RIGID})),
-    "damping_ratio_cf": ("non_negative", frozenset({_RIGID})),
-    "damping_ratio_il": ("non_negative", frozenset({_RIGID})),
-    "bending_stiffness": ("positive", frozenset({_FLEX})),
-    "axial_stiffness": ("positive", frozenset({_FLEX})),
-    "top_tension": ("positive", frozenset({_FLEX})),
-    "pretension": ("positive", frozenset({_FLEX})),
-    "roughness_kd": ("non_negative", _BOTH),
-    "turbulence_intensity": ("non_negative", _BOTH),
+#: The root attributes (``schema`` and ``schema_version`` are checked against this
+#: reader's format and version).
+ROOT_ATTRS: dict[str, Key] = {
+    "schema": Key("str", REQUIRED, "", "the format", choices=(_SCHEMA,)),
+    "schema_version": Key("int", REQUIRED, "", "the version of the format"),
+    "kind": Key("str", REQUIRED, "", "what was tested", choices=_KINDS),
+    "facility": Key("str", REQUIRED, "", "where it was tested (may be empty)"),
+    "description": Key("str", REQUIRED, "", "what was tested (may be empty)"),
 }
+
+#: The attributes of ``/model``; which of them are required is a rule of the kind and dof.
+MODEL_ATTRS: dict[str, Key] = {
+    "diameter": positive("diameter", "m"),
+    "length": positive("length", "m"),
+    "mass": positive("the moving mass", "kg", None),
+    "mass_per_length": positive("mass per length", "kg/m", None),
+    "dof": Key("str", None, "", "rigid cylinders: the degrees of freedom", choices=_DOFS),
+    "stiffness_cf": positive("cross-flow spring stiffness", "N/m", None),
+    "stiffness_il": positive("in-line spring stiffness", "N/m", None),
+    "damping_ratio_cf": positive("cross-flow structural damping ratio", "1", None, False),
+    "damping_ratio_il": positive("in-line structural damping ratio", "1", None, False),
+    "bending_stiffness": positive("bending stiffness EI", "N m2", None),
+    "axial_stiffness": positive("axial stiffness EA", "N", None),
+    "top_tension": positive("effective tension at the top end", "N", None),
+    "pretension": positive("pretension", "N", None),
+    "roughness_kd": positive("relative roughness k/D", "1", None, False),
+    "turbulence_intensity": positive("turbulence intensity", "1", None, False),
+}
+
+#: The record kinds each ``/model`` attribute belongs to.
+_MODEL_KINDS: dict[str, frozenset[str]] = {
+    name: frozenset({_RIGID})
+    if name in ("dof", "stiffness_cf", "stiffness_il", "damping_ratio_cf", "damping_ratio_il")
+    else frozenset({_FLEX})
+    if name in ("bending_stiffness", "axial_stiffness", "top_tension", "pretension")
+    else _BOTH
+    for name in MODEL_ATTRS
+}
+
+#: The attributes of ``/environment``, both required.
+ENVIRONMENT_ATTRS: dict[str, Key] = {
+    "water_density": positive("water density", "kg/m3"),
+    "kinematic_viscosity": positive("kinematic viscosity", "m2/s"),
+}
+
+#: The attributes of a run group (besides ``provenance_*``): ``tow_speed`` or a dataset
+#: ``current_profile``, and the optional window calibration fits.
+RUN_ATTRS: dict[str, Key] = {
+    "tow_speed": positive("tow speed", "m/s", None, False),
+    "window": interval("the span of the run that calibration fits, record time"),
+}
+
 # Spring and damping attributes that a free direction of motion needs.
 _DOF_REQUIRED = {
     "fixed": (),
@@ -95,8 +135,8 @@ _DOF_REQUIRED = {
     "cf": ("stiffness_cf", "damping_ratio_cf"),
     "cf_il": ("stiffness_cf", "stiffness_il", "damping_ratio_cf", "damping_ratio_il"),
 }
-_ENV_ATTRS = ("water_density", "kinematic_viscosity")
-_ROOT_ATTRS = ("schema", "schema_version", "kind", "facility", "description")
+_ENV_ATTRS = tuple(ENVIRONMENT_ATTRS)
+_ROOT_ATTRS = tuple(ROOT_ATTRS)
 
 # Measured run datasets: name -> (units, per, kinds, long_name); per is "" (one value per
 # sample), "sensor" (one column per accelerometer) or "gauge" (one per strain gauge).
@@ -207,9 +247,9 @@ class ModelInfo:
     tracking_arc_length: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name, (rule, _) in _MODEL_ATTRS.items():
+        for name, key in MODEL_ATTRS.items():
             value = getattr(self, name)
-            if value is not None and rule != "dof":
+            if value is not None and key.kind == "float":
                 object.__setattr__(self, name, float(value))
         for name in _MODEL_DATASETS:
             if getattr(self, name) is not None:
@@ -381,16 +421,23 @@ def _fmt(x: float) -> str:
 
 
 def _suggest(name: str, candidates: Iterable[str]) -> str:
-    match = difflib.get_close_matches(name, list(candidates), n=1, cutoff=0.7)
-    return f" (did you mean {match[0]!r}?)" if match else ""
+    return suggest(name, list(candidates), cutoff=0.7)
 
 
 def _join(path: str, name: str) -> str:
     return f"/{name}" if path == "/" else f"{path}/{name}"
 
 
-def _check_number(path: str, attrs: Mapping, name: str, rule: str, add: _Add) -> float | None:
-    """Check a numeric attribute that is present; return it when it obeys its rule."""
+def _rule_words(key: Key) -> str:
+    """The bounds of a number key as a record message says them (``> 0``, ``>= 0``)."""
+    if key.minimum is None:
+        return "a finite number"
+    return f"{'>' if key.exclusive_minimum else '>='} {key.minimum:g}"
+
+
+def _check_number(path: str, attrs: Mapping, name: str, key: Key, add: _Add) -> float | None:
+    """Check a numeric attribute that is present against its :class:`Key`; return it when
+    the engine accepts it."""
     value = attrs[name]
     x = _number(value)
     if x is None:
@@ -399,13 +446,11 @@ def _check_number(path: str, attrs: Mapping, name: str, rule: str, add: _Add) ->
     if not math.isfinite(x):
         add(path, f"attribute {name!r} is {x}; it must be a finite number")
         return None
-    if rule == "positive" and not x > 0:
-        add(path, f"attribute {name!r} must be > 0, got {_fmt(x)}")
+    checked, problem = check_value(key, x, [name])
+    if problem:
+        add(path, f"attribute {name!r} must be {_rule_words(key)}, got {_fmt(x)}")
         return None
-    if rule == "non_negative" and x < 0:
-        add(path, f"attribute {name!r} must be >= 0, got {_fmt(x)}")
-        return None
-    return x
+    return checked
 
 
 def _check_text(path: str, attrs: Mapping, name: str, add: _Add, allowed=None) -> str | None:
@@ -515,7 +560,7 @@ def _check_tree(root: _Group) -> list[tuple[str, str]]:
                 f"unsupported schema_version {_show(attrs['schema_version'])}; this reader "
                 f"reads schema_version {_SCHEMA_VERSION}",
             )
-    kind = _check_text("/", attrs, "kind", add, _KINDS)
+    kind = _check_text("/", attrs, "kind", add, ROOT_ATTRS["kind"].choices)
     _check_text("/", attrs, "facility", add)
     _check_text("/", attrs, "description", add)
     _check_unknown_attrs("/", attrs, _ROOT_ATTRS, add, provenance=True)
@@ -535,7 +580,7 @@ def _check_tree(root: _Group) -> list[tuple[str, str]]:
             if name not in env.attrs:
                 add("/environment", f"missing attribute {name!r}")
             else:
-                _check_number("/environment", env.attrs, name, "positive", add)
+                _check_number("/environment", env.attrs, name, ENVIRONMENT_ATTRS[name], add)
         _check_unknown_attrs("/environment", env.attrs, _ENV_ATTRS, add)
         for name in env.members:
             add(f"/environment/{name}", "unknown member (environment has attributes only)")
@@ -564,15 +609,15 @@ def _check_model(model: _Group, kind: str | None, add: _Add):
     for name in attrs:
         if name.startswith("_"):
             continue
-        spec = _MODEL_ATTRS.get(name)
-        if spec is None:
-            add(path, f"unknown attribute {name!r}{_suggest(name, _MODEL_ATTRS)}")
-        elif kind is not None and kind not in spec[1]:
+        key = MODEL_ATTRS.get(name)
+        if key is None:
+            add(path, f"unknown attribute {name!r}{_suggest(name, MODEL_ATTRS)}")
+        elif kind is not None and kind not in _MODEL_KINDS[name]:
             add(path, f"attribute {name!r} is not part of a {kind} record")
-        elif spec[0] == "dof":
-            values[name] = _check_text(path, attrs, name, add, _DOFS)
+        elif key.kind == "str":
+            values[name] = _check_text(path, attrs, name, add, key.choices)
         else:
-            values[name] = _check_number(path, attrs, name, spec[0], add)
+            values[name] = _check_number(path, attrs, name, key, add)
 
     def require(*names: str, why: str = "") -> None:
         if not any(name in attrs for name in names):
@@ -691,9 +736,9 @@ def _check_gauges(model: _Group, length: float | None, add: _Add) -> int | None:
 
 def _check_run(path: str, run: _Group, kind, dof, counts, have: dict, add: _Add) -> None:
     attrs = run.attrs
-    _check_unknown_attrs(path, attrs, ("tow_speed", "window"), add, provenance=True)
+    _check_unknown_attrs(path, attrs, RUN_ATTRS, add, provenance=True)
     if "tow_speed" in attrs:
-        _check_number(path, attrs, "tow_speed", "non_negative", add)
+        _check_number(path, attrs, "tow_speed", RUN_ATTRS["tow_speed"], add)
     if "window" in attrs:
         _check_window(path, attrs["window"], add)
 
@@ -771,12 +816,10 @@ def _check_run(path: str, run: _Group, kind, dof, counts, have: dict, add: _Add)
 
 
 def _check_window(path: str, value: Any, add: _Add) -> None:
-    """A run's ``window``: two finite numbers [t_start, t_end], t_start < t_end (s)."""
-    try:
-        w = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        w = None
-    if w is None or w.shape != (2,) or not np.all(np.isfinite(w)) or not w[0] < w[1]:
+    """A run's ``window``: the engine's interval, [t_start, t_end] with t_start < t_end (s)."""
+    plain = value.tolist() if isinstance(value, np.ndarray | np.generic) else value
+    _, problem = check_value(RUN_ATTRS["window"], plain, ["window"])
+    if problem:
         add(
             path,
             f"attribute 'window' must be [t_start, t_end] in s with t_start < t_end, "
@@ -870,10 +913,10 @@ def _record_from_tree(root: _Group) -> Record:
     """Build a Record from a tree that passed :func:`_check_tree`."""
     model = root.members["model"]
     values: dict[str, Any] = {}
-    for name, (rule, _) in _MODEL_ATTRS.items():
+    for name, key in MODEL_ATTRS.items():
         if name in model.attrs:
             raw = model.attrs[name]
-            values[name] = _text(raw) if rule == "dof" else _number(raw)
+            values[name] = _text(raw) if key.kind == "str" else _number(raw)
     for name in _MODEL_DATASETS:
         if name in model.members:
             values[name] = model.members[name].data
@@ -917,7 +960,7 @@ def _tree_from_record(record: Record) -> tuple[_Group, list[str]]:
             root_attrs[name] = getattr(record, name)
     model_attrs = {}
     model_members: dict[str, Any] = {}
-    for name in _MODEL_ATTRS:
+    for name in MODEL_ATTRS:
         value = getattr(record.model, name)
         if value is not None:
             model_attrs[name] = value

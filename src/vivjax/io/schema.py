@@ -173,8 +173,10 @@ def show(value, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 5] + " ...]"
 
 
-def suggest(name: str, allowed) -> str:
-    close = difflib.get_close_matches(str(name), [str(a) for a in allowed], n=1)
+def suggest(name: str, allowed, cutoff: float = 0.6) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``allowed`` (difflib ratio >= ``cutoff``),
+    or ""."""
+    close = difflib.get_close_matches(str(name), [str(a) for a in allowed], n=1, cutoff=cutoff)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
