@@ -684,3 +684,44 @@ def test_each_calibration_module_imports_first_in_a_fresh_interpreter():
     for name, proc in procs.items():
         _, err = proc.communicate(timeout=600)
         assert proc.returncode == 0, (name, err.decode()[-2000:])
+
+
+def test_number_or_list_and_window_keys_say_what_is_allowed(tmp_path):
+    """`initial` and `free` take one value or a list, a run's window is [t_start, t_end]:
+    each wrong value is one line naming the key, the value and what is allowed, and the
+    rules of the sound tables still run (the weight of a term not fitted)."""
+    text = config_text(
+        "x.h5",
+        """
+[calibration.parameters.drag_normal]
+reynolds = [1e5, 1e6]
+initial = "x"
+free = [true, 1]
+[calibration.data.run_windows]
+"u1.0" = [2.0, 1.0]
+"u1.2" = [0.5, 3.0]
+[calibration.loss]
+terms = ["time_series"]
+weights = {rms_lift = 2.0}
+""",
+    )
+    with pytest.raises(CalibrationConfigError) as info:
+        parse_calibration_config(text, tmp_path)
+    assert sorted(info.value.problems) == [
+        "calibration.data.run_windows.u1.0 = [2.0, 1.0]: expected [t_start, t_end] with "
+        "t_start < t_end (s)",
+        "calibration.loss.weights.rms_lift = 2.0: 'rms_lift' is not in "
+        "calibration.loss.terms = ['time_series']",
+        "calibration.parameters.drag_normal.free = [True, 1]: expected true, false or a "
+        "non-empty list of them",
+        "calibration.parameters.drag_normal.initial = 'x': expected a number or a non-empty "
+        "list of numbers",
+    ]
+    good = text.replace('initial = "x"', "initial = [1.0, 0.5]").replace(
+        "[true, 1]", "[true, false]"
+    )
+    good = good.replace("[2.0, 1.0]", "[1.0, 2.0]").replace("rms_lift = 2.0", "time_series = 2.0")
+    cfg = parse_calibration_config(good, tmp_path)
+    (spec,) = cfg.parameters
+    assert spec.initial.tolist() == [1.0, 0.5] and spec.free.tolist() == [True, False]
+    assert cfg.run_windows == {"u1.0": (1.0, 2.0), "u1.2": (0.5, 3.0)}
