@@ -374,7 +374,7 @@ def _check_map(spec: MapOf, value, path, problems: list[str]):
     if not isinstance(value, dict):
         problems.append(f"{key_name(path)} = {show(value)}: expected a table of keys")
         return INVALID
-    out = {}
+    out: dict[str, Any] = {}
     for name, entry in value.items():
         checked, problem = check_value(spec.value, entry, [*path, name])
         if problem:
@@ -409,7 +409,7 @@ def _validate(schema, data, path, problems: list[str]):
         where = key_name(path) or "the file"
         problems.append(f"{where} = {show(data)}: expected a table of keys")
         return INVALID
-    out = {}
+    out: dict[str, Any] = {}
     for name in data:
         if name not in schema:
             problems.append(f"{key_name(path + [name])}: unknown key{suggest(_part(name), schema)}")
