@@ -175,3 +175,12 @@ def test_every_time_window_is_the_interval_kind():
         SWEEP_SCHEMA["sweep"]["responses"]["window"],
     ):
         assert key.kind == "interval" and key.labels == ("t_start", "t_end") and key.unit == "s"
+
+
+def test_one_function_decides_toml_or_yaml():
+    from vivjax.io.schema import config_format
+
+    assert config_format("a/model.toml") == "toml"
+    assert config_format("model.YML") == "yaml" and config_format("m.yaml") == "yaml"
+    assert config_format("model.json") is None
+    assert config_format("sweep.yaml [sweep.model]") is None  # an inline model: no file

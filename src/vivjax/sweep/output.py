@@ -64,6 +64,7 @@ from vivjax.io.results_file import (
     partial_folder,
     read_header,
 )
+from vivjax.io.schema import config_format
 from vivjax.sweep.config import RESPONSES, TIME_SERIES, Sweep
 
 DIM_DOCS = {
@@ -106,7 +107,7 @@ def _scale(f, name, data, units, long_name):
 
 
 def _base_format(sweep: Sweep) -> str:
-    return "yaml" if sweep.base_source.lower().endswith((".yml", ".yaml")) else "toml"
+    return config_format(sweep.base_source) or "toml"
 
 
 class SweepWriter:
