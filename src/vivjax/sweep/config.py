@@ -41,6 +41,8 @@ from vivjax.io.schema import (
     REQUIRED,
     Key,
     check_value,
+    config_format,
+    interval,
     parse_text,
     read_config_file,
     schema_markdown,
@@ -161,10 +163,7 @@ SWEEP_SCHEMA: dict = {
             choices=("product", "zip"),
         ),
         "responses": {
-            "window": Key(
-                "floats",
-                None,
-                "s",
+            "window": interval(
                 "[t_start, t_end] the responses are taken over, "
                 "after the start-up transient; default the last half of "
                 "simulation.duration",
@@ -329,7 +328,7 @@ class Sweep:
         return apply_values(self.base_raw, self.base.data, self.parameters, self.case_values(c))
 
     def case_config(self, c: int) -> Config:
-        return config_from_dict(self.case_raw(c), self.base.base_dir, text="")
+        return config_from_dict(self.case_raw(c), self.base.base_dir)
 
     def describe(self, c: int) -> str:
         """``key = value, ...`` of case ``c``."""
@@ -338,14 +337,9 @@ class Sweep:
         )
 
     def payload(self) -> dict:
-        """What a worker needs to rebuild this sweep (:func:`parse_sweep` arguments)."""
-        return {
-            "text": self.text,
-            "fmt": self.fmt,
-            "source": self.source,
-            "folder": self.folder,
-            "base_text": self.base_text,
-        }
+        """What a worker needs to run chunks of this sweep (:func:`sweep_from_payload`): the
+        validated sweep itself, so a worker reads no file and validates nothing again."""
+        return {"sweep": self}
 
     @property
     def duration(self) -> float:
@@ -450,12 +444,6 @@ def _structure_checks(raw: dict):
                     f"sweep.parameters.{i}: the same key as sweep.parameters.{seen[ident]} ({name})"
                 )
             seen.setdefault(ident, i)
-        w = s["responses"]["window"]
-        if w is not None and (len(w) != 2 or w[0] >= w[1]):
-            add(
-                f"sweep.responses.window = {show(w)}: expected [t_start, t_end] with "
-                "t_start < t_end"
-            )
         keep = s["responses"]["keep"]
         if keep is not None and not keep:
             add("sweep.responses.keep = []: name at least one response (or leave keep out for all)")
@@ -631,6 +619,20 @@ def _model_problem_lines(err: ConfigError, prefix: str) -> list[str]:
     return [f"{prefix}{line}" for line in err.problems]
 
 
+def sweep_from_payload(payload: dict) -> Sweep:
+    """The sweep of :meth:`Sweep.payload`; a payload of the sweep's texts (``text``,
+    ``fmt``, ``folder``, ``source``, ``base_text``) is parsed and validated."""
+    if "sweep" in payload:
+        return payload["sweep"]
+    return parse_sweep(
+        payload["text"],
+        payload["fmt"],
+        payload["folder"],
+        payload["source"],
+        base_text=payload["base_text"],
+    )
+
+
 def parse_sweep(
     text: str,
     fmt: str = "toml",
@@ -655,7 +657,7 @@ def parse_sweep(
             except ConfigError as err:
                 raise ConfigError(_model_problem_lines(err, "sweep.base: "), source) from None
         else:
-            base_fmt = "yaml" if base_path.suffix.lower() in (".yml", ".yaml") else "toml"
+            base_fmt = config_format(base_path) or "toml"
             base_raw = parse_text(base_text, base_fmt, str(base_path))
         base_source, base_dir, prefix = str(base_path), base_path.parent, f"{base_path}: "
     else:
