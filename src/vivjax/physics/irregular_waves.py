@@ -96,14 +96,15 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from vivjax.physics.current import ramp_factor
 from vivjax.physics.waves import (
     AbstractWaves,
     Points,
     Time,
     _as_float,
     _check_points,
+    _check_positive_number,
     _linear_ratios,
+    _ramp_and_rate,
     wavenumber,
 )
 
@@ -296,9 +297,8 @@ class IrregularWaves(AbstractWaves):
 
         return vector(u_h, u_z), vector(a_h, a_z)
 
-    def _ramp(self, t: Time, x: Points):
-        t = jnp.asarray(t, dtype=_as_float(x).dtype)
-        return jax.jvp(lambda tt: ramp_factor(tt, self.ramp), (t,), (jnp.ones_like(t),))
+    def _ramp(self, t: Time, x: Points) -> tuple[Array, Array]:
+        return _ramp_and_rate(self.ramp, t, x)
 
     def velocity(self, t: Time, x: Points) -> Points:
         return self._ramp(t, x)[0] * self._kinematics(t, x)[0]
@@ -319,18 +319,9 @@ _UNITS = {
 }
 
 
-def _check_positive(field: str, value, allow_zero: bool = False) -> None:
+def _check_positive(field: str, value: ArrayLike, allow_zero: bool = False) -> None:
     """ValueError unless value > 0 (>= 0 with allow_zero); traced values pass unchecked."""
-    if isinstance(value, jax.core.Tracer):
-        return
-    arr = np.asarray(value, dtype=float)
-    ok = np.all(arr >= 0.0) if allow_zero else np.all(arr > 0.0)
-    if not ok:  # also catches NaN
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(
-            f"waves.{field} = {value!r} is not allowed: it must be a number {bound} "
-            f"in {_UNITS[field]}."
-        )
+    _check_positive_number(field, value, _UNITS[field], allow_zero)
 
 
 def _spread_draws(n: int, exponent: float | None, key: Array) -> np.ndarray:

@@ -106,6 +106,30 @@ def _dynamic_pressure_area(flow: SegmentFlow) -> Float[Array, " segments"]:
     return 0.5 * flow.water_density * flow.diameter * flow.wetted_length * flow.normal_speed**2
 
 
+def _shedding_force(
+    flow: SegmentFlow, phi: Float[Array, " segments"]
+) -> Float[Array, "segments 3"]:
+    """The Strouhal lift and fluctuating drag at the shedding phase phi:
+    0.5 rho D l |u_n|^2 sqrt(2) (CL sin(phi) e_L + CD' sin(2 phi) e_D)."""
+    q = _dynamic_pressure_area(flow) * jnp.sqrt(2.0)
+    lift = (q * flow.lift * jnp.sin(phi))[:, None] * flow.lift_direction
+    fluct = (q * flow.fluctuating_drag * jnp.sin(2.0 * phi))[:, None] * flow.drag_direction
+    return lift + fluct
+
+
+def _incoming_pressure_area(flow: SegmentFlow, speed: Float[Array, " segments"]):
+    """0.5 rho D l U^2 (N) with the incoming-flow normal speed U."""
+    return 0.5 * flow.water_density * flow.diameter * flow.wetted_length * speed**2
+
+
+def _velocity_floor(flow: SegmentFlow, speed: Float[Array, " segments"]):
+    """(delta omega_St D)^2, the regularisation of the velocity normalisation of the
+    excitation, with delta = REGULARISATION; 1 where it vanishes (no flow)."""
+    omega_st = 2.0 * jnp.pi * flow.strouhal * speed / flow.diameter
+    floor = (REGULARISATION * omega_st * flow.diameter) ** 2
+    return floor + jnp.where(floor > 0, 0.0, 1.0)
+
+
 class StrouhalLift(AbstractLiftModel):
     """Lift at the local Strouhal frequency, one shedding phase per segment.
 
@@ -120,11 +144,7 @@ class StrouhalLift(AbstractLiftModel):
         return self.initial_phase[:, None]
 
     def force(self, state, flow):
-        phi = state[:, 0]
-        q = _dynamic_pressure_area(flow) * jnp.sqrt(2.0)
-        lift = (q * flow.lift * jnp.sin(phi))[:, None] * flow.lift_direction
-        fluct = (q * flow.fluctuating_drag * jnp.sin(2.0 * phi))[:, None] * flow.drag_direction
-        return lift + fluct
+        return _shedding_force(flow, state[:, 0])
 
     def state_rate(self, state, flow, structure_acceleration):
         rate = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
@@ -303,17 +323,11 @@ class ResponseLift(AbstractLiftModel):
         speed, lift_dir, vy = self.incoming(flow)
         a, f_hat, v_amp = estimate(state[:, 1:], flow.diameter, speed, flow.strouhal)
         w = jnp.exp(-((a / self.blend_amplitude) ** 2))
-        q = _dynamic_pressure_area(flow)
-        q_in = 0.5 * flow.water_density * flow.diameter * flow.wetted_length * speed**2
-        strouhal = (q * jnp.sqrt(2.0) * flow.lift * jnp.sin(phi))[:, None] * flow.lift_direction
-        fluct = (q * jnp.sqrt(2.0) * flow.fluctuating_drag * jnp.sin(2.0 * phi))[:, None]
         # Re-independent: queried below the Re grid, i.e. at its first point (clamped)
         ce = self.excitation(jnp.zeros_like(a), amplitude_ratio=a, frequency_ratio=f_hat)
-        omega_st = 2.0 * jnp.pi * flow.strouhal * speed / flow.diameter
-        floor = (1e-3 * omega_st * flow.diameter) ** 2
-        unit = vy / jnp.sqrt(v_amp**2 + floor + jnp.where(floor > 0, 0.0, 1.0))
-        excite = ((1.0 - w) * q_in * ce * unit)[:, None] * lift_dir
-        return w[:, None] * (strouhal + fluct * flow.drag_direction) + excite
+        unit = vy / jnp.sqrt(v_amp**2 + _velocity_floor(flow, speed))
+        excite = ((1.0 - w) * _incoming_pressure_area(flow, speed) * ce * unit)[:, None] * lift_dir
+        return w[:, None] * _shedding_force(flow, phi) + excite
 
     def state_rate(self, state, flow, structure_acceleration):
         phase_rate = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
@@ -428,18 +442,12 @@ class ModalResponseLift(AbstractLiftModel):
             state, flow.diameter, speed, flow.strouhal
         )
         w = jnp.exp(-((a / self.blend_amplitude) ** 2))
-        q = _dynamic_pressure_area(flow)
-        q_in = 0.5 * flow.water_density * flow.diameter * flow.wetted_length * speed**2
-        strouhal = (q * jnp.sqrt(2.0) * flow.lift * jnp.sin(phi))[:, None] * flow.lift_direction
-        fluct = (q * jnp.sqrt(2.0) * flow.fluctuating_drag * jnp.sin(2.0 * phi))[:, None]
         # Re-independent: queried below the Re grid, i.e. at its first point (clamped)
         ce = self.excitation(jnp.zeros_like(a_k), amplitude_ratio=a_k, frequency_ratio=f_hat_k)
-        omega_st = 2.0 * jnp.pi * flow.strouhal * speed / flow.diameter
-        floor = (REGULARISATION * omega_st * flow.diameter) ** 2
-        norm = jnp.sqrt(v_k**2 + (floor + jnp.where(floor > 0, 0.0, 1.0))[:, None])
+        norm = jnp.sqrt(v_k**2 + _velocity_floor(flow, speed)[:, None])
         coef = jnp.sum(ce * w_k / norm, axis=-1)
-        excite = ((1.0 - w) * q_in * coef)[:, None] * lift_dir
-        return w[:, None] * (strouhal + fluct * flow.drag_direction) + excite
+        excite = ((1.0 - w) * _incoming_pressure_area(flow, speed) * coef)[:, None] * lift_dir
+        return w[:, None] * _shedding_force(flow, phi) + excite
 
     def state_rate(self, state, flow, structure_acceleration):
         n = state.shape[0]

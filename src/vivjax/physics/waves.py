@@ -257,6 +257,13 @@ def _kinematics(w, order, t, x, derivative):
     return jnp.where(wet[..., None], u, jnp.zeros_like(u))
 
 
+def _ramp_and_rate(ramp: Array, t: Time, x: Points) -> tuple[Array, Array]:
+    """The start-up ramp f(t) of the kinematics (as the current's) and df/dt, in the
+    dtype of the points x."""
+    t = jnp.asarray(t, dtype=_as_float(x).dtype)
+    return jax.jvp(lambda tt: ramp_factor(tt, ramp), (t,), (jnp.ones_like(t),))
+
+
 class AbstractWaves(eqx.Module):
     """A wave field: surface elevation, fluid velocity and local acceleration.
 
@@ -333,10 +340,8 @@ class AbstractRegularWaves(AbstractWaves):
         a = _kinematics(self, self.order, t, x, derivative=1)
         return f * a + df * _kinematics(self, self.order, t, x, derivative=0)
 
-    def _ramp(self, t: Time, x: Points):
-        """The start-up ramp f(t) of the kinematics (as the current's) and df/dt."""
-        t = jnp.asarray(t, dtype=_as_float(x).dtype)
-        return jax.jvp(lambda tt: ramp_factor(tt, self.ramp), (t,), (jnp.ones_like(t),))
+    def _ramp(self, t: Time, x: Points) -> tuple[Array, Array]:
+        return _ramp_and_rate(self.ramp, t, x)
 
 
 class AiryWaves(AbstractRegularWaves):
@@ -358,19 +363,27 @@ class Stokes2Waves(AbstractRegularWaves):
 _UNITS = {"height": "m", "period": "s", "depth": "m", "gravity": "m/s^2"}
 
 
-def _check_value(field: str, value, allow_zero: bool) -> None:
-    """ValueError unless value is > 0 (>= 0 with allow_zero); skipped for traced values."""
+def _check_positive_number(
+    field: str, value: ArrayLike, unit: str, allow_zero: bool = False, hint: str = ""
+) -> None:
+    """ValueError naming ``waves.<field>`` unless value is > 0 (>= 0 with allow_zero);
+    skipped for traced values."""
     if isinstance(value, jax.core.Tracer):
         return
     arr = np.asarray(value, dtype=float)
     ok = np.all(arr >= 0.0) if allow_zero else np.all(arr > 0.0)
     if not ok:  # also catches NaN
         bound = ">= 0" if allow_zero else "> 0"
-        hint = " (for still water use theory = 'none')" if field == "height" else ""
         raise ValueError(
             f"waves.{field} = {value!r} is not allowed: it must be a number {bound} "
-            f"in {_UNITS[field]}{hint}."
+            f"in {unit}{hint}."
         )
+
+
+def _check_value(field: str, value: ArrayLike, allow_zero: bool) -> None:
+    """ValueError unless value is > 0 (>= 0 with allow_zero); skipped for traced values."""
+    hint = " (for still water use theory = 'none')" if field == "height" else ""
+    _check_positive_number(field, value, _UNITS[field], allow_zero, hint)
 
 
 def make_waves(
