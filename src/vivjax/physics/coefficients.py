@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
-from typing import final
+from typing import Any, final
 
 import equinox as eqx
 import jax
@@ -165,7 +165,7 @@ class ConstantCoefficient(AbstractCoefficient):
 
     value: Float[Array, ""]
 
-    def __init__(self, value: Float[ArrayLike, ""]):
+    def __init__(self, value: Float[ArrayLike, ""]) -> None:
         """**Arguments:** `value`, a finite scalar (dimensionless).
 
         **Raises:** `ValueError` if `value` is not a scalar or not finite.
@@ -222,11 +222,11 @@ class CoefficientTable(AbstractCoefficient):
     def __init__(
         self,
         axes: Sequence[str],
-        grids: Sequence[Float[ArrayLike, " points"]],
-        values: Float[ArrayLike, ...],
+        grids: Sequence[Float[ArrayLike, " points"] | Sequence[float]],
+        values: Float[ArrayLike, ...] | Sequence[Any],
         source: str,
         name: str,
-    ):
+    ) -> None:
         """Validate and store a table (checks of numbers skip traced inputs).
 
         **Raises:** `ValueError` naming the coefficient, the axis and the problem: unknown
@@ -342,7 +342,7 @@ class ZonedCoefficient(AbstractCoefficient):
     parts: tuple[AbstractCoefficient, ...]
     segment_part: tuple[int, ...] = eqx.field(static=True)
 
-    def __init__(self, parts: Sequence[AbstractCoefficient], segment_part: Sequence[int]):
+    def __init__(self, parts: Sequence[AbstractCoefficient], segment_part: Sequence[int]) -> None:
         """**Raises:** `ValueError` when `segment_part` names a part that does not exist."""
         parts = tuple(parts)
         segment_part = tuple(int(k) for k in segment_part)

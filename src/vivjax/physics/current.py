@@ -48,7 +48,7 @@ class AbstractCurrent(eqx.Module):
 class NoCurrent(AbstractCurrent):
     """Still water."""
 
-    def velocity(self, t, x):
+    def velocity(self, t, x) -> Array:
         return jnp.zeros_like(x)
 
 
@@ -64,7 +64,7 @@ class DepthProfileCurrent(AbstractCurrent):
     headings: Float[Array, " levels"]
     ramp: Float[Array, ""]
 
-    def velocity(self, t, x):
+    def velocity(self, t, x) -> Array:
         depth = jnp.maximum(-x[..., 2], 0.0)
         speed = jnp.interp(depth, self.depths, self.speeds)
         heading = jnp.interp(depth, self.depths, self.headings)
@@ -84,6 +84,6 @@ class FieldCurrent(AbstractCurrent):
     fn: Callable
     ramp: Float[Array, ""]
 
-    def velocity(self, t, x):
+    def velocity(self, t, x) -> Array:
         u = jnp.broadcast_to(self.fn(t, x), x.shape)
         return u * ramp_factor(jnp.asarray(t, dtype=x.dtype), self.ramp)

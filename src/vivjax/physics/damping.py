@@ -67,7 +67,7 @@ def damping_matrix(stiffness, mass, modal, alpha, beta) -> Float[Array, "dofs do
     return modal_part + alpha * mass + beta * k
 
 
-def embed(matrix, free, size: int):
+def embed(matrix, free, size: int) -> Array:
     """``matrix`` over the free DOFs ``free`` (indices into the flattened node DOFs) as a
     ``size`` square matrix, zero on the other DOFs."""
     free = jnp.asarray(free)
@@ -90,6 +90,7 @@ def structural_damping_forces(model: Model, v) -> Float[Array, "nodes 3"]:
     **Raises:** ``ValueError`` when the matrix has not been assembled (modal or Rayleigh
     damping needs the static state: :func:`vivjax.solvers.modes.with_structural_damping`)."""
     sd = model.structural_damping
+    assert sd is not None, "structural_damping_forces needs model.structural_damping"
     if sd.matrix is None:
         raise ValueError(
             f"riser.damping ({_describe(sd)}) asks for modal or Rayleigh damping, whose "

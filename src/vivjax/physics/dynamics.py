@@ -35,6 +35,7 @@ from vivjax.physics.hydrodynamics import (
     segment_flow,
 )
 from vivjax.physics.internal_flow import internal_flow_parts
+from vivjax.physics.lift import SegmentFlow
 from vivjax.physics.node_mass import NodeMass
 from vivjax.physics.seabed import seabed_forces, soil_state_rate
 from vivjax.physics.stencils import midpoints, node_differences, to_nodes
@@ -53,7 +54,7 @@ class State(eqx.Module):
     inline: Float[Array, "segments 8"] | None = None
 
 
-def prescribed_motion(model: Model, t):
+def prescribed_motion(model: Model, t) -> tuple[Array, Array, Array]:
     """Positions, velocities and accelerations (nodes, 3) that prescribed DOFs follow.
 
     The end kinematics (3-vectors) sit behind ``lax.optimization_barrier`` before they are
@@ -69,13 +70,13 @@ def prescribed_motion(model: Model, t):
     (db, vb, ab), (dt_, vt, at) = ends
     zero = jnp.zeros_like(bnd.anchor)
 
-    def place(base, bottom, top):
+    def place(base, bottom, top) -> Array:
         return base.at[0].add(bottom).at[-1].add(top)
 
     return place(bnd.anchor, db, dt_), place(zero, vb, vt), place(zero, ab, at)
 
 
-def apply_constraints(model: Model, t, r, v, prescribed=None):
+def apply_constraints(model: Model, t, r, v, prescribed=None) -> tuple[Array, Array]:
     """Replace the prescribed entries of r and v by their prescribed values."""
     rp, vp, _ = prescribed_motion(model, t) if prescribed is None else prescribed
     fixed = model.boundary.fixed
@@ -97,11 +98,12 @@ def support_forces(model: Model, r, v) -> Float[Array, "nodes 3"]:
     return -bnd.support_stiffness * (r - bnd.support_anchor) - bnd.support_damping * v
 
 
-def inline_parts(model: Model, inline_state, flow, extras):
+def inline_parts(model: Model, inline_state, flow, extras) -> tuple[Array, dict[str, Array]]:
     """The in-line VIV model's excitation per segment (N) and ``extras`` with its drag
     amplification applied to the normal drag coefficient (:mod:`vivjax.physics.inline`);
     ``inline_state`` None: at rest (no excitation, no amplification)."""
     il = model.inline
+    assert il is not None, "inline_parts needs a model with an in-line VIV model"
     if il.drag_amplification != "none":
         factor = il.drag_factor(inline_state, flow)
         extras = dict(extras, drag_normal=extras["drag_normal"] * factor)
@@ -111,7 +113,9 @@ def inline_parts(model: Model, inline_state, flow, extras):
     return force, extras
 
 
-def external_loads(model: Model, t, r, v, lift_state, inline_state=None):
+def external_loads(
+    model: Model, t, r, v, lift_state, inline_state=None
+) -> tuple[Array, NodeMass, SegmentFlow]:
     """Per-segment loads that scale with the load factor in statics (segments, 3; N):
     gravity, buoyancy and fluid loads, half on each end node; with the node masses
     (:class:`vivjax.physics.node_mass.NodeMass`) and the segment flow. ``inline_state``:
@@ -134,7 +138,7 @@ def external_loads(model: Model, t, r, v, lift_state, inline_state=None):
     return seg, mass, flow
 
 
-def external_forces(model: Model, t, r, v, lift_state):
+def external_forces(model: Model, t, r, v, lift_state) -> tuple[Array, NodeMass, SegmentFlow]:
     """Loads that scale with the load factor in statics: gravity, buoyancy, fluid loads,
     point loads. Returns (node forces, node masses
     (:class:`vivjax.physics.node_mass.NodeMass`),
@@ -143,7 +147,9 @@ def external_forces(model: Model, t, r, v, lift_state):
     return to_nodes(seg) + model.boundary.point_loads, mass, flow
 
 
-def internal_parts(model: Model, r, v, at_rest: bool = False, soil=None):
+def internal_parts(
+    model: Model, r, v, at_rest: bool = False, soil=None
+) -> tuple[Array, Array, Array]:
     """:func:`internal_forces` by stencil: (segment pulls, segment loads, node forces), the
     node force being ``node_differences(pulls) + to_nodes(loads) + node forces``
     (:mod:`vivjax.physics.stencils`). The pulls add up the structure's, the pressure's and the
@@ -161,7 +167,7 @@ def internal_parts(model: Model, r, v, at_rest: bool = False, soil=None):
     return pulls, loads, nodes
 
 
-def internal_forces(model: Model, r, v, at_rest: bool = False):
+def internal_forces(model: Model, r, v, at_rest: bool = False) -> Array:
     """Structure, pressure, internal flow, seabed and supports (N).
 
     ``at_rest=True`` (statics, modes) leaves out the damping forces, which vanish at v = 0,
@@ -184,7 +190,7 @@ def node_forces(
     at_rest: bool = False,
     soil=None,
     inline=None,
-):
+) -> tuple[Array, NodeMass, SegmentFlow]:
     """Total node forces (nodes, 3), node masses (:class:`vivjax.physics.node_mass.NodeMass`)
     and the segment flow: ``load_factor`` x :func:`external_forces` + :func:`internal_forces`,
     with the segment loads of both taken to the nodes in one stencil and all segment pulls
@@ -202,7 +208,9 @@ def node_forces(
     return forces, mass_matrix, flow
 
 
-def accelerations(model: Model, t, r, v, lift_state, prescribed=None, soil=None, inline=None):
+def accelerations(
+    model: Model, t, r, v, lift_state, prescribed=None, soil=None, inline=None
+) -> tuple[Array, Array, NodeMass, SegmentFlow]:
     """Node accelerations with the prescribed ones imposed, plus forces, mass and flow.
 
     ``prescribed`` is the output of :func:`prescribed_motion` at t, if already computed;
@@ -220,19 +228,23 @@ def reactions(model: Model, acc, forces, mass: NodeMass) -> Float[Array, "nodes 
     return jnp.where(model.boundary.fixed, inertia - forces, 0.0)
 
 
-def rates_and_flow(t, y: State, model: Model):
+def rates_and_flow(t, y: State, model: Model) -> tuple[State, SegmentFlow]:
     """d(State)/dt and the segment flow it was computed with."""
     prescribed = prescribed_motion(model, t)
     r, v = apply_constraints(model, t, y.position, y.velocity, prescribed)
     acc, _, _, flow = accelerations(model, t, r, v, y.lift, prescribed, y.soil, y.inline)
     free = ~model.boundary.fixed
     vmid_acc = midpoints(acc)
+    inline_rate = None
+    if y.inline is not None:
+        assert model.inline is not None, "an in-line VIV state needs an in-line VIV model"
+        inline_rate = model.inline.state_rate(y.inline, flow, vmid_acc)
     rates = State(
         position=jnp.where(free, v, 0.0),
         velocity=jnp.where(free, acc, 0.0),
         lift=model.lift_model.state_rate(y.lift, flow, vmid_acc),
         soil=soil_state_rate(model, r, v, y.soil),
-        inline=None if y.inline is None else model.inline.state_rate(y.inline, flow, vmid_acc),
+        inline=inline_rate,
     )
     return rates, flow
 
@@ -242,7 +254,7 @@ def rhs(t, y: State, model: Model) -> State:
     return rates_and_flow(t, y, model)[0]
 
 
-def rates_and_lift_stiffness(t, y: State, model: Model):
+def rates_and_lift_stiffness(t, y: State, model: Model) -> tuple[State, Array | None]:
     """d(State)/dt and the lift model's stiff part J at y
     (:meth:`vivjax.physics.lift.AbstractLiftModel.stiff_part`; None for models without one), from
     one evaluation of the flow."""

@@ -41,7 +41,7 @@ def submerged_fraction(model: Model, r) -> Float[Array, " segments"]:
     return jnp.clip(0.5 - zmid / h, 0.0, 1.0)
 
 
-def fluid_kinematics(model: Model, t, points):
+def fluid_kinematics(model: Model, t, points) -> tuple[Array, Array]:
     """Fluid velocity and local acceleration (current + waves) at points (P, 3)."""
     env = model.environment
     u = env.current.velocity(t, points) + env.waves.velocity(t, points)
@@ -49,12 +49,12 @@ def fluid_kinematics(model: Model, t, points):
     return u, a
 
 
-def normal_part(t, x):
+def normal_part(t, x) -> Array:
     """(I - t t^T) x per segment."""
     return x - jnp.sum(t * x, axis=-1, keepdims=True) * t
 
 
-def flow_inclination(normal_speed, tangential_speed):
+def flow_inclination(normal_speed, tangential_speed) -> Array:
     """Angle between the relative flow and the segment axis (deg): 90 in normal flow, 0
     along the axis; 90 where there is no flow (no NaN gradient there)."""
     moving = normal_speed + tangential_speed > 0
@@ -64,7 +64,7 @@ def flow_inclination(normal_speed, tangential_speed):
     return jnp.degrees(angle)
 
 
-def segment_flow(model: Model, t, r, v, lift_state=None):
+def segment_flow(model: Model, t, r, v, lift_state=None) -> tuple[SegmentFlow, dict[str, Array]]:
     """Relative flow at the segment midpoints and the interpolated coefficients.
 
     A lift model that estimates the response (``supplies_response``, the ``response``
@@ -95,7 +95,7 @@ def segment_flow(model: Model, t, r, v, lift_state=None):
     wet = submerged_fraction(model, r)
     inclination = flow_inclination(speed, safe_norm(ut))
 
-    def coef(c, **response):
+    def coef(c, **response) -> Array:
         return c(
             reynolds,
             roughness=hyd.roughness,

@@ -58,7 +58,9 @@ from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
+from numpy.typing import NDArray
 
 from vivjax.physics.coefficients import CoefficientTable
 
@@ -105,7 +107,7 @@ def _safe_sqrt(x):
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
 
 
-def estimate(state, diameter, omega0):
+def estimate(state, diameter, omega0) -> tuple[Array, Array, Array]:
     """(A/D, omega (rad/s), V = sqrt(2 <v^2>) (m/s)) per segment from the estimator state
     and the frequency at rest omega_0; no NaN value or gradient at rest (A = V = 0,
     omega = omega_0; at omega_0 = 0 too)."""
@@ -123,7 +125,7 @@ def estimate(state, diameter, omega0):
     return amplitude / diameter, omega, velocity_amplitude
 
 
-def drag_amplification_factor(law: str, amplitude_ratio):
+def drag_amplification_factor(law: str, amplitude_ratio) -> Array:
     """G(A/D) = CD / CD0 for the cross-flow amplitude ratio A/D (A the amplitude of the
     harmonic-equivalent motion, sqrt(2) times the RMS): ``"vandiver"``
     1 + 1.043 (sqrt(2) A/D)^0.65, ``"blevins"`` 1 + 2.1 A/D, ``"none"`` 1. The power
@@ -158,7 +160,7 @@ class InlineVIV(eqx.Module):
         return jnp.zeros((n_segments, N_INLINE_STATES), dtype=self.filter_cycles.dtype)
 
     @staticmethod
-    def incoming(flow):
+    def incoming(flow) -> tuple[Array, Array, Array]:
         """(|U_f|, e_D, e_L) per segment from a :class:`vivjax.physics.lift.SegmentFlow`:
         the incoming flow's normal speed, its direction and the cross-flow direction."""
         t, v = flow.tangent, flow.structure_velocity
@@ -174,7 +176,7 @@ class InlineVIV(eqx.Module):
         cross = 2.0 * jnp.pi * flow.strouhal * speed / flow.diameter
         return 2.0 * cross, cross
 
-    def estimates(self, state, flow):
+    def estimates(self, state, flow) -> dict[str, Array]:
         """dict(inline_amplitude_ratio, inline_frequency_ratio (f D / U),
         inline_velocity_amplitude (m/s), cross_amplitude_ratio) per segment; ``state``
         None: at rest (A/D = 0, f_hat_IL = 2 St)."""
@@ -220,6 +222,7 @@ class InlineVIV(eqx.Module):
         vx = jnp.sum(flow.structure_velocity * e_d, axis=-1)
         est = self.estimates(state, flow)
         a, f_hat = est["inline_amplitude_ratio"], est["inline_frequency_ratio"]
+        assert self.excitation is not None, "an exciting in-line model needs its Ce_IL table"
         ce = self.excitation(jnp.zeros_like(a), amplitude_ratio=a, frequency_ratio=f_hat)
         q_in = 0.5 * flow.water_density * flow.diameter * flow.wetted_length * speed**2
         omega0, _ = self._omega0(flow, speed)
@@ -278,7 +281,7 @@ _IL_SOURCE = (
 )
 
 
-def dnv_inline_amplitude(reduced_velocity, stability=0.0):
+def dnv_inline_amplitude(reduced_velocity, stability=0.0) -> NDArray[np.float64]:
     """A/D of the DNV-RP-F105 (2006) in-line response model against V_R = U / (f_n D) for
     the stability parameter K_s (``stability``), with gamma_on = R_I,theta = 1: piecewise
     linear through (V_onset, 0), (V_1, A_1), (V_2, A_2), (V_end, 0) with
@@ -286,8 +289,6 @@ def dnv_inline_amplitude(reduced_velocity, stability=0.0):
     A_2 = 0.13 (1 - K_s / 1.8); A_1 = max(0.18 (1 - K_s / 1.2), A_2);
     V_1 = 10 A_1 + V_onset; V_2 = V_end - 2 A_2. UNVERIFIED: recalled, not read in the
     standard (docs/references.md#dnv-f105-inline). NumPy, not differentiable."""
-    import numpy as np
-
     k = float(stability)
     onset = 1.0 if k < 0.4 else (0.6 + k if k < 1.6 else 2.2)
     end = 4.5 - 0.8 * k if k < 1.0 else 3.7

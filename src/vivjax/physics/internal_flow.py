@@ -31,7 +31,7 @@ from vivjax.physics.stencils import differences, midpoints, node_differences, to
 from vivjax.physics.structure import segment_geometry
 
 
-def internal_flow_parts(model: Model, r, v):
+def internal_flow_parts(model: Model, r, v) -> tuple[Array, Array, Array]:
     """The internal-flow force split by stencil (N): (segment pulls, segment loads, end
     terms), so that the force on the nodes is
 

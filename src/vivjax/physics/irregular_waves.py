@@ -430,14 +430,14 @@ def make_irregular_waves(
     )
     spread = _spread_draws(components, spreading_exponent, k_spread)
     return IrregularWaves(
-        significant_height=significant_height,
-        peak_period=peak_period,
-        gamma=gamma,
+        significant_height=_as_float(significant_height),
+        peak_period=_as_float(peak_period),
+        gamma=_as_float(gamma),
         heading=jnp.deg2rad(_as_float(heading_deg)),
-        depth=depth,
-        gravity=gravity,
+        depth=_as_float(depth),
+        gravity=_as_float(gravity),
         offsets=offsets,
         phases=phases,
-        spread=spread,
-        ramp=ramp,
+        spread=_as_float(spread),
+        ramp=_as_float(ramp),
     )

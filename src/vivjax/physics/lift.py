@@ -35,6 +35,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from vivjax.physics.coefficients import AbstractCoefficient
 from vivjax.physics.response import (
     N_ESTIMATOR_STATES,
     REGULARISATION,
@@ -70,6 +71,8 @@ class AbstractLiftModel(eqx.Module):
 
     n_states: eqx.AbstractClassVar[int]
     has_stiff_part: ClassVar[bool] = False
+    #: whether the model estimates the response (:meth:`response_axes`)
+    supplies_response: ClassVar[bool] = False
 
     def stiff_part(self, state, flow: SegmentFlow) -> Float[Array, "segments n n"] | None:
         """J (segments, n, n), the linear part of d(state)/dt = g(state) to integrate
@@ -79,10 +82,17 @@ class AbstractLiftModel(eqx.Module):
     def initial_state(self, n_segments: int) -> Float[Array, "segments n"]:
         raise NotImplementedError
 
+    def response_axes(self, state, diameter, speed, strouhal) -> dict[str, Array]:
+        """``dict(amplitude_ratio=A/D, frequency_ratio=f_hat)`` per segment, of a model
+        that estimates the response (``supplies_response``)."""
+        raise NotImplementedError
+
     def force(self, state, flow: SegmentFlow) -> Float[Array, "segments 3"]:
         raise NotImplementedError
 
-    def state_rate(self, state, flow: SegmentFlow, structure_acceleration):
+    def state_rate(
+        self, state, flow: SegmentFlow, structure_acceleration
+    ) -> Float[Array, "segments n"]:
         raise NotImplementedError
 
 
@@ -91,13 +101,13 @@ class NoLift(AbstractLiftModel):
 
     n_states: ClassVar[int] = 0
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         return jnp.zeros((n_segments, 0))
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         return jnp.zeros_like(flow.tangent)
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         return jnp.zeros_like(state)
 
 
@@ -117,12 +127,16 @@ def _shedding_force(
     return lift + fluct
 
 
-def _incoming_pressure_area(flow: SegmentFlow, speed: Float[Array, " segments"]):
+def _incoming_pressure_area(
+    flow: SegmentFlow, speed: Float[Array, " segments"]
+) -> Float[Array, " segments"]:
     """0.5 rho D l U^2 (N) with the incoming-flow normal speed U."""
     return 0.5 * flow.water_density * flow.diameter * flow.wetted_length * speed**2
 
 
-def _velocity_floor(flow: SegmentFlow, speed: Float[Array, " segments"]):
+def _velocity_floor(
+    flow: SegmentFlow, speed: Float[Array, " segments"]
+) -> Float[Array, " segments"]:
     """(delta omega_St D)^2, the regularisation of the velocity normalisation of the
     excitation, with delta = REGULARISATION; 1 where it vanishes (no flow)."""
     omega_st = 2.0 * jnp.pi * flow.strouhal * speed / flow.diameter
@@ -140,13 +154,13 @@ class StrouhalLift(AbstractLiftModel):
     initial_phase: Float[Array, " segments"]
     n_states: ClassVar[int] = 1
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         return self.initial_phase[:, None]
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         return _shedding_force(flow, state[:, 0])
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         rate = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
         return rate[:, None]
 
@@ -192,16 +206,16 @@ class WakeOscillatorLift(AbstractLiftModel):
     n_states: ClassVar[int] = 2
     has_stiff_part: ClassVar[bool] = True
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         q0 = 2.0 * jnp.sin(self.initial_phase)
         return jnp.stack([q0, jnp.zeros_like(q0)], axis=-1)
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         q = state[:, 0]
         mag = _dynamic_pressure_area(flow) * 0.5 * self.cl0 * q
         return mag[:, None] * flow.lift_direction
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         q, p = state[:, 0], state[:, 1]
         omega = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
         ydd = _cross_flow(flow, structure_acceleration)
@@ -209,7 +223,7 @@ class WakeOscillatorLift(AbstractLiftModel):
         pdot = pdot - omega**2 * q
         return jnp.stack([p, pdot], axis=-1)
 
-    def stiff_part(self, state, flow):
+    def stiff_part(self, state, flow) -> Array:
         """[[0, 1], [-Omega_f^2, -c]] with c = eps Omega_f (q^2 - 1): the wake's own
         oscillator and its van der Pol damping, which grows as q^2 and bounds an explicit
         step to c h < 2. det(I - h J) = 1 + h c + h^2 Omega_f^2 > 0 for any h when eps < 2
@@ -245,14 +259,14 @@ class SynchronisationLift(AbstractLiftModel):
     initial_phase: Float[Array, " segments"]
     n_states: ClassVar[int] = 1
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         return self.initial_phase[:, None]
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         mag = _dynamic_pressure_area(flow) * self.cl * jnp.cos(state[:, 0])
         return mag[:, None] * flow.lift_direction
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         phi = state[:, 0]
         scale = 2.0 * jnp.pi * flow.normal_speed / flow.diameter
         omega_hat = jnp.maximum(scale * self.cf, 1e-12)
@@ -285,18 +299,18 @@ class ResponseLift(AbstractLiftModel):
     f_hat are also passed to the drag and added-mass tables (:meth:`response_axes`).
     """
 
-    excitation: eqx.Module
+    excitation: AbstractCoefficient
     filter_cycles: Float[Array, ""]
     blend_amplitude: Float[Array, ""]
     initial_phase: Float[Array, " segments"]
     n_states: ClassVar[int] = 1 + N_ESTIMATOR_STATES
     supplies_response: ClassVar[bool] = True
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         zeros = jnp.zeros((n_segments, N_ESTIMATOR_STATES), dtype=self.initial_phase.dtype)
         return jnp.concatenate([self.initial_phase[:, None], zeros], axis=-1)
 
-    def response_axes(self, state, diameter, speed, strouhal):
+    def response_axes(self, state, diameter, speed, strouhal) -> dict[str, Array]:
         """``dict(amplitude_ratio=A/D, frequency_ratio=f_hat)`` per segment; at rest
         (``state`` None) A/D = 0 and f_hat = St."""
         if state is None:
@@ -305,7 +319,7 @@ class ResponseLift(AbstractLiftModel):
         return dict(amplitude_ratio=a, frequency_ratio=f_hat)
 
     @staticmethod
-    def incoming(flow: SegmentFlow):
+    def incoming(flow: SegmentFlow) -> tuple[Array, Array, Array]:
         """Normal speed U and lift direction of the incoming flow (the fluid's velocity
         without the structure's), the frame in which forced-vibration Ce maps are defined;
         and the midpoint's cross-flow velocity v_y in that frame."""
@@ -318,7 +332,7 @@ class ResponseLift(AbstractLiftModel):
         lift_dir = jnp.cross(t, un * inv[:, None])
         return speed, lift_dir, jnp.sum(v * lift_dir, axis=-1)
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         phi = state[:, 0]
         speed, lift_dir, vy = self.incoming(flow)
         a, f_hat, v_amp = estimate(state[:, 1:], flow.diameter, speed, flow.strouhal)
@@ -329,7 +343,7 @@ class ResponseLift(AbstractLiftModel):
         excite = ((1.0 - w) * _incoming_pressure_area(flow, speed) * ce * unit)[:, None] * lift_dir
         return w[:, None] * _shedding_force(flow, phi) + excite
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         phase_rate = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
         speed, _, vy = self.incoming(flow)
         rate = filter_rate(self.filter_cycles, flow.diameter, speed, flow.strouhal)
@@ -364,7 +378,7 @@ class ModalResponseLift(AbstractLiftModel):
     breaks the symmetry of a start with correlated shedding phases.
     """
 
-    excitation: eqx.Module
+    excitation: AbstractCoefficient
     filter_cycles: Float[Array, ""]
     blend_amplitude: Float[Array, ""]
     initial_phase: Float[Array, " segments"]
@@ -378,9 +392,9 @@ class ModalResponseLift(AbstractLiftModel):
         return self.frequencies.shape[0]
 
     #: 1 + 2 K (a property: K is the length of ``frequencies``)
-    n_states: ClassVar[property] = property(lambda self: 1 + 2 * self.frequencies.shape[0])  # type: ignore[assignment]
+    n_states: ClassVar[property] = property(lambda self: 1 + 2 * self.frequencies.shape[0])
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         freq = self.frequencies
         if not isinstance(freq, jax.core.Tracer) and bool(jnp.any(jnp.isnan(freq))):
             from vivjax.errors import UserError
@@ -398,7 +412,9 @@ class ModalResponseLift(AbstractLiftModel):
         comp = jnp.stack([u, w], axis=-1).reshape(n_segments, -1)
         return jnp.concatenate([self.initial_phase[:, None], comp], axis=-1)
 
-    def components(self, state, diameter, speed, strouhal):
+    def components(
+        self, state, diameter, speed, strouhal
+    ) -> tuple[Array, Array, Array, Array, Array, Array, Array]:
         """Per segment and component (segments, K): u_k, w_k, V_k, A_k / D, f_hat_k; and
         per segment the total A / D and the RMS frequency f_hat (at rest St)."""
         n = state.shape[0]
@@ -426,7 +442,7 @@ class ModalResponseLift(AbstractLiftModel):
         f_hat = jnp.where(flowing, omega_rms * diameter / (2.0 * jnp.pi * uu), strouhal)
         return u, w, v_amp, a_k, f_hat_k, a_tot, f_hat
 
-    def response_axes(self, state, diameter, speed, strouhal):
+    def response_axes(self, state, diameter, speed, strouhal) -> dict[str, Array]:
         """``dict(amplitude_ratio=A/D, frequency_ratio=f_hat)`` per segment: the total
         amplitude sqrt(sum A_k^2) / D and the variance-weighted RMS frequency
         f_hat^2 = sum A_k^2 f_hat_k^2 / sum A_k^2; at rest A/D = 0 and f_hat = St."""
@@ -435,7 +451,7 @@ class ModalResponseLift(AbstractLiftModel):
         *_, a, f_hat = self.components(state, diameter, speed, strouhal)
         return dict(amplitude_ratio=a, frequency_ratio=f_hat)
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         phi = state[:, 0]
         speed, lift_dir, _ = ResponseLift.incoming(flow)
         _, w_k, v_k, a_k, f_hat_k, a, _ = self.components(
@@ -449,7 +465,7 @@ class ModalResponseLift(AbstractLiftModel):
         excite = ((1.0 - w) * _incoming_pressure_area(flow, speed) * coef)[:, None] * lift_dir
         return w[:, None] * _shedding_force(flow, phi) + excite
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         n = state.shape[0]
         phase_rate = 2.0 * jnp.pi * flow.strouhal * flow.normal_speed / flow.diameter
         speed, _, vy = ResponseLift.incoming(flow)
@@ -462,7 +478,9 @@ class ModalResponseLift(AbstractLiftModel):
         return jnp.concatenate([phase_rate[:, None], rates], axis=-1)
 
 
-def component_seed_phases(n_segments: int, n_components: int, seed: int):
+def component_seed_phases(
+    n_segments: int, n_components: int, seed: int
+) -> Float[Array, "segments components"]:
     """Random phases (segments, K) on [0, 2 pi) of the initial components of
     :class:`ModalResponseLift`, from the PRNG key ``seed`` folded with 1 (independent of
     the shedding phases of :func:`initial_phases`)."""
@@ -504,14 +522,14 @@ class RecordLift(AbstractLiftModel):
         cl = jnp.concatenate([self.cl, self.cl[:1]])
         return jnp.interp(jnp.mod(s, period), t, cl)
 
-    def initial_state(self, n_segments):
+    def initial_state(self, n_segments) -> Array:
         return self.shift[:, None]
 
-    def force(self, state, flow):
+    def force(self, state, flow) -> Array:
         mag = _dynamic_pressure_area(flow) * self.coefficient(state[:, 0])
         return mag[:, None] * flow.lift_direction
 
-    def state_rate(self, state, flow, structure_acceleration):
+    def state_rate(self, state, flow, structure_acceleration) -> Array:
         return jnp.ones_like(state)
 
 
@@ -527,7 +545,9 @@ def record_shifts(n_segments: int, period, seed: int, phases: str) -> Float[Arra
     raise ValueError(f"phases = {phases!r}: allowed are 'random' and 'correlated'")
 
 
-def solve_stiff(jac: Float[Array, "segments 2 2"], h, b: Float[Array, "segments 2"]):
+def solve_stiff(
+    jac: Float[Array, "segments 2 2"], h, b: Float[Array, "segments 2"]
+) -> Float[Array, "segments 2"]:
     """x = (I - h J)^-1 b per segment, in closed form for two states (the only stiff
     lift model, the wake oscillator, has two)."""
     if b.shape[-1] != 2:
@@ -542,7 +562,7 @@ def solve_stiff(jac: Float[Array, "segments 2 2"], h, b: Float[Array, "segments 
     return jnp.stack([x0, x1], axis=-1)
 
 
-def lift_predictor(w, g, jac, h):
+def lift_predictor(w, g, jac, h) -> Array:
     """Predicted lift state at t + h from w, its rate g and stiff part J at t.
 
     Without J (None) explicit Euler, w + h g. With J linearly implicit Euler,
@@ -552,7 +572,7 @@ def lift_predictor(w, g, jac, h):
     return w + h * solve_stiff(jac, h, g)
 
 
-def lift_corrector(w, w_pred, g0, g1, jac1, h):
+def lift_corrector(w, w_pred, g0, g1, jac1, h) -> Array:
     """Lift state at t + h: the trapezoidal rule with J taken implicitly.
 
     Without J, Heun: w + h/2 (g0 + g1). With J1 (at the predicted state w_pred, where g1

@@ -28,7 +28,7 @@ class AbstractMotion(eqx.Module):
     def displacement(self, t) -> Float[Array, 3]:
         raise NotImplementedError
 
-    def kinematics(self, t):
+    def kinematics(self, t) -> tuple[Array, Array, Array]:
         """Displacement, velocity and acceleration at time t, each of shape (3,)."""
         t = jnp.asarray(t, dtype=jnp.result_type(float))
 
@@ -42,7 +42,7 @@ class AbstractMotion(eqx.Module):
 class NoMotion(AbstractMotion):
     """A fixed end."""
 
-    def displacement(self, t):
+    def displacement(self, t) -> Array:
         return jnp.zeros(3, dtype=jnp.result_type(float)) * t
 
 
@@ -54,7 +54,7 @@ class HarmonicMotion(AbstractMotion):
     phase: Float[Array, 3]
     ramp: Float[Array, ""]
 
-    def displacement(self, t):
+    def displacement(self, t) -> Array:
         omega = 2.0 * jnp.pi / self.period
         return ramp_factor(t, self.ramp) * self.amplitude * jnp.sin(omega * t + self.phase)
 
@@ -65,7 +65,7 @@ class TableMotion(AbstractMotion):
     times: Float[Array, " samples"]
     values: Float[Array, "samples 3"]
 
-    def displacement(self, t):
+    def displacement(self, t) -> Array:
         tc = jnp.clip(t, self.times[0], self.times[-1])
         # interpax mixes integer and float arrays internally
         with jax.numpy_dtype_promotion("standard"):

@@ -59,7 +59,9 @@ def estimator_rates(
     )
 
 
-def estimate(state: Float[Array, "segments 5"], diameter, speed, strouhal):
+def estimate(
+    state: Float[Array, "segments 5"], diameter, speed, strouhal
+) -> tuple[Array, Array, Array]:
     """(A/D, f_hat = f D / U, velocity amplitude sqrt(2 <v_y^2>) in m/s) per segment.
 
     No NaN value or gradient at rest (p2 = 0, U = 0): A/D is 0 there, f_hat the Strouhal

@@ -52,7 +52,7 @@ def slope_normal(slope, direction) -> Float[Array, " 3"]:
     return jnp.stack([-s * jnp.cos(direction), -s * jnp.sin(direction), c])
 
 
-def seabed_height(model: Model, x, y):
+def seabed_height(model: Model, x, y) -> Array:
     """z of the seabed plane below (x, y) (m)."""
     env = model.environment
     n = plane_normal(env.seabed)
@@ -79,7 +79,7 @@ def _safe(z, d):
     return jnp.where(z > 0, z / d, 1.0)
 
 
-def ultimate_resistance(soil: Soil, z, d):
+def ultimate_resistance(soil: Soil, z, d) -> Array:
     """P_u(z) = N_c(z / D) s_u(z) D with N_c = a (z / D)^b, s_u = s_u0 + rho z (N/m);
     zero for z <= 0."""
     x = _safe(z, d)
@@ -87,7 +87,7 @@ def ultimate_resistance(soil: Soil, z, d):
     return jnp.where(z > 0, pu, 0.0)
 
 
-def backbone(soil: Soil, z, d):
+def backbone(soil: Soil, z, d) -> Array:
     """Monotonic penetration resistance P_b(z) = P_u(z) zeta / (1 + zeta),
     zeta = K_max z / D (N/m): hyperbolic from zero with the secant stiffness
     P_b / z -> K_max P_u / D, tending to P_u at depth; zero for z <= 0."""
@@ -95,12 +95,12 @@ def backbone(soil: Soil, z, d):
     return ultimate_resistance(soil, z, d) * zeta / (1.0 + zeta)
 
 
-def backbone_slope(soil: Soil, z, d):
+def backbone_slope(soil: Soil, z, d) -> Array:
     """dP_b/dz (N/m/m), exact (forward mode)."""
     return jax.jvp(lambda zz: backbone(soil, zz, d), (z,), (jnp.ones_like(z),))[1]
 
 
-def soil_stiffness_bound(soil: Soil, d):
+def soil_stiffness_bound(soil: Soil, d) -> Array:
     """Tangent stiffness per unit length (N/m/m) the soil reaches at most down to a
     penetration of one diameter: K_max (1 + f_suc) P_u(D) / D, the initial stiffness of an
     uplift from z = D (:func:`soil_rates`). The step bounds use it as the seabed's
@@ -108,7 +108,7 @@ def soil_stiffness_bound(soil: Soil, d):
     return soil.max_stiffness * (1.0 + soil.suction_ratio) * ultimate_resistance(soil, d, d) / d
 
 
-def soil_bounds(soil: Soil, z, z_max, d, uplift=0.0):
+def soil_bounds(soil: Soil, z, z_max, d, uplift=0.0) -> tuple[Array, Array, Array]:
     """(U, L, Delta): the upper bound U = P_b(max(z, z_m) - lambda_rep u_m) (the backbone
     shifted by the re-penetration offset, ``uplift`` = u_m the largest uplift below z_m),
     the suction bound L = -f_suc P_b(z) and the band Delta = U - L (kept above a tiny
@@ -120,13 +120,13 @@ def soil_bounds(soil: Soil, z, z_max, d, uplift=0.0):
     return upper, lower, jnp.maximum(upper - lower, floor)
 
 
-def suction_factor(soil: Soil, decay, d):
+def suction_factor(soil: Soil, decay, d) -> Array:
     """a = clip(1 - s / (lambda_suc D), 0, 1): the share of the mobilised suction that
     acts after an uplift of s beyond the suction peak."""
     return jnp.clip(1.0 - decay / (soil.suction_decay * d), 0.0, 1.0)
 
 
-def soil_rates(soil: Soil, z, z_rate, state, d):
+def soil_rates(soil: Soil, z, z_rate, state, d) -> Array:
     """d(state)/dt of the soil state (nodes, 4) = (q, z_m, u_m, s) for penetration z and
     its rate z' (docs/seabed.md): q the mobilised resistance per unit length (N/m), z_m the
     largest penetration (m), u_m the largest uplift below z_m (m) and s the uplift beyond
@@ -190,24 +190,25 @@ def soil_rates(soil: Soil, z, z_rate, state, d):
     )
 
 
-def soil_resistance(model: Model, z, state=None):
+def soil_resistance(model: Model, z, state=None) -> Array:
     """Soil resistance per unit length (N/m): from the state, max(q, 0) + a min(q, 0)
     (the mobilised suction times the share :func:`suction_factor` left after its decay),
     or without a state the backbone P_b(z); zero out of contact."""
     soil = model.environment.seabed.soil
+    assert soil is not None, "soil_resistance needs a soil seabed"
     d = contact_diameter(model)
     if state is None:
         return backbone(soil, z, d)
     return jnp.where(z > 0, acting_resistance(soil, state, d), 0.0)
 
 
-def acting_resistance(soil: Soil, state, d):
+def acting_resistance(soil: Soil, state, d) -> Array:
     """max(q, 0) + a min(q, 0) of the soil state (nodes, 4) (N/m)."""
     q = state[:, 0]
     return jnp.maximum(q, 0.0) + suction_factor(soil, state[:, 3], d) * jnp.minimum(q, 0.0)
 
 
-def initial_soil_state(model: Model, r):
+def initial_soil_state(model: Model, r) -> Array | None:
     """Soil state (nodes, 4) of a riser pressed monotonically to ``r`` (statics): q on the
     backbone, z_m the penetration, no uplift and no suction decay; None without a soil
     model."""
@@ -219,7 +220,7 @@ def initial_soil_state(model: Model, r):
     return jnp.stack([backbone(soil, z, contact_diameter(model)), z, zero, zero], axis=-1)
 
 
-def soil_state_rate(model: Model, r, v, state):
+def soil_state_rate(model: Model, r, v, state) -> Array | None:
     """d(State.soil)/dt at positions r and velocities v (None without a soil model)."""
     soil = model.environment.seabed.soil
     if soil is None or state is None:

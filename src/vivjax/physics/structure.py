@@ -61,7 +61,7 @@ def safe_norm(x: Float[Array, "... 3"], axis: int = -1) -> Float[Array, ...]:
     return jnp.where(ok, jnp.sqrt(jnp.where(ok, sq, 1.0)), 0.0)
 
 
-def segment_geometry(r: Float[Array, "nodes 3"]):
+def segment_geometry(r: Float[Array, "nodes 3"]) -> tuple[Array, Array, Array]:
     """Segment vectors d (S, 3), stretched lengths (S,) and unit tangents t (S, 3)."""
     d = differences(r)
     length = safe_norm(d)
@@ -81,7 +81,7 @@ def axial_strain_rate(model: Model, r, v) -> Float[Array, " segments"]:
     return jnp.sum(t * differences(v), axis=-1) / model.section.length
 
 
-def joint_tangents(model: Model, r: Float[Array, "nodes 3"]):
+def joint_tangents(model: Model, r: Float[Array, "nodes 3"]) -> tuple[Array, Array]:
     """Incoming and outgoing unit tangents (J, 3) of each joint, in arc-length order.
 
     A clamped bottom end is a joint between its clamp direction and segment 0; a clamped

@@ -111,7 +111,7 @@ def _periodic_bracket(x, xp):
     return (j - 1) % n, j % n, (b - ext[j]) / (ext[j + 1] - ext[j])
 
 
-def wave_components(waves: AbstractWaves):
+def wave_components(waves: AbstractWaves) -> tuple[Array, Array, Array, Array, Array]:
     """The linear components of a sea as (omega, wavenumber, amplitude, direction, phase),
     each (N,), with eta = sum a cos(k (x cos b + y sin b) - omega t + phase). A regular
     Stokes wave gives its first-order component (the RAOs are linear)."""
@@ -121,9 +121,10 @@ def wave_components(waves: AbstractWaves):
     if isinstance(waves, AbstractRegularWaves):
         omega = 2.0 * jnp.pi / waves.period
         k = wavenumber(omega, waves.depth, waves.gravity)
-        return tuple(
+        omega, k, amp, heading, phase = (
             jnp.reshape(v, (1,)) for v in (omega, k, 0.5 * waves.height, waves.heading, waves.phase)
         )
+        return omega, k, amp, heading, phase
     if isinstance(waves, NoWaves):
         z = jnp.zeros(0, dtype=jnp.result_type(float))
         return z, z, z, z, z
@@ -160,7 +161,7 @@ class VesselMotion(AbstractMotion):
             a[:, None] * (re * jnp.cos(psi0)[:, None] + im * jnp.sin(psi0)[:, None]), axis=0
         )
 
-    def displacement(self, t):
+    def displacement(self, t) -> Array:
         m = self.vessel_motions(t)
         local = m[:3] + jnp.cross(m[3:], self.hang_off)
         c, s = jnp.cos(self.heading), jnp.sin(self.heading)
@@ -273,4 +274,4 @@ def load_raos(path) -> VesselRAOs:
             f"{path}: the rows must give every pair of the {omegas.size} frequencies and "
             f"{headings.size} headings (a full grid)"
         )
-    return VesselRAOs(omega=omegas, heading=headings, amplitude=amp, phase=phase)
+    return VesselRAOs(omega=_f(omegas), heading=_f(headings), amplitude=_f(amp), phase=_f(phase))

@@ -426,10 +426,10 @@ def make_waves(
         return NoWaves()
     cls = AiryWaves if theory == "airy" else Stokes2Waves
     return cls(
-        height=height,
-        period=period,
+        height=_as_float(height),
+        period=_as_float(period),
         heading=jnp.deg2rad(_as_float(heading_deg)),
-        depth=depth,
-        gravity=gravity,
-        ramp=ramp,
+        depth=_as_float(depth),
+        gravity=_as_float(gravity),
+        ramp=_as_float(ramp),
     )

@@ -64,7 +64,7 @@ imposed from the end motion wherever the state is used).
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import diffrax
 import equinox as eqx
@@ -80,6 +80,9 @@ from vivjax.physics.node_mass import NodeMass
 from vivjax.physics.stencils import differences, midpoints
 from vivjax.physics.structure import axial_pair_forces, pressure_tension, segment_geometry
 from vivjax.solvers.verlet import frequency_bound, highest_frequency_bound, stable_step_limit
+
+# diffrax.RESULTS.successful: an equinox Enumeration member, which the checker sees as a str
+_Result = Any
 
 
 class _Rates(eqx.Module):
@@ -114,7 +117,7 @@ def _check(model: Model):
         )
 
 
-def axial_tension(model: Model, r, v):
+def axial_tension(model: Model, r, v) -> tuple[Array, Array]:
     """Wall tension EA eps + C d(eps)/dt per segment (N); the dashpot only for a damped
     section (as :func:`vivjax.physics.dynamics.internal_forces` includes the damping
     forces)."""
@@ -181,14 +184,16 @@ class IMEXNewmark(diffrax.AbstractSolver):
         diffrax.ThirdOrderHermitePolynomialInterpolation
     )
 
-    def order(self, terms):
+    def order(self, terms) -> int:
         return 2 if self.gamma == 0.5 else 1
 
-    def init(self, terms, t0, t1, y0: State, args):
+    def init(self, terms, t0, t1, y0: State, args) -> _Rates:
         _check(args)
         return _evaluate(args, t0, y0.position, y0.velocity, y0.lift)
 
-    def step(self, terms, t0, t1, y0: State, args, solver_state: _Rates, made_jump):
+    def step(
+        self, terms, t0, t1, y0: State, args, solver_state: _Rates, made_jump
+    ) -> tuple[State, None, dict[str, Any], _Rates, _Result]:
         model: Model = args
         _check(model)
         f0 = solver_state
@@ -245,11 +250,11 @@ class IMEXNewmark(diffrax.AbstractSolver):
         dense_info = dict(y0=y0, y1=y1, k0=k0, k1=k1)
         return y1, None, dense_info, f1, diffrax.RESULTS.successful
 
-    def func(self, terms, t0, y0, args):
+    def func(self, terms, t0, y0, args) -> State:
         return rhs(t0, y0, args)
 
 
-def transverse_frequency_bound(model: Model, position, tension_factor: float = 1.5, t=0.0):
+def transverse_frequency_bound(model: Model, position, tension_factor: float = 1.5, t=0.0) -> Array:
     """Upper bound (rad/s) on the highest natural frequency without the axial springs.
 
     What :class:`IMEXNewmark` treats explicitly, by Gershgorin per node as in
@@ -271,7 +276,7 @@ def default_time_step(
     safety: float = 0.9,
     tension_factor: float = 1.5,
     max_step: float = 0.05,
-):
+) -> Array:
     """Default constant step of :class:`IMEXNewmark` (s, traceable).
 
     ``min(safety x 2 / omega_t, max_step)`` with omega_t from

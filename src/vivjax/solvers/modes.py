@@ -126,7 +126,7 @@ def solve_modes(model, r_static, count: int = 10) -> Modes:
             full = _structural_matrix(k, m, sd, jnp.asarray(free), 3 * model.n_nodes)
         c = c + full[jnp.asarray(free)][:, jnp.asarray(free)]
     k, m, c = np.asarray(k), np.asarray(m), np.asarray(c)
-    asym = float(np.linalg.norm(k - k.T) / max(np.linalg.norm(k), 1e-300))
+    asym = float(np.linalg.norm(k - k.T) / max(float(np.linalg.norm(k)), 1e-300))
     ks = 0.5 * (k + k.T)
     count = min(count, len(free))
     w2, vec = scipy.linalg.eigh(ks, m, subset_by_index=[0, count - 1])
@@ -136,7 +136,7 @@ def solve_modes(model, r_static, count: int = 10) -> Modes:
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(omega > 0, modal_c / (2.0 * omega), np.nan)
     n = r.shape[0]
-    shapes = np.zeros((count, 3 * n))
+    shapes: np.ndarray = np.zeros((count, 3 * n))
     shapes[:, free] = vec.T
     shapes = shapes.reshape(count, n, 3)
     peak = np.max(np.abs(shapes), axis=(1, 2), keepdims=True)
@@ -241,5 +241,5 @@ def with_lift_modes(model: Model, r_static) -> Model:
             f"hydrodynamics.lift_model.modes = {k}: the riser has {freq.size} cross-flow "
             f"modes; allowed at most {freq.size}"
         )
-    freq = jnp.asarray(freq, dtype=lift.frequencies.dtype)
-    return eqx.tree_at(lambda m: m.lift_model.frequencies, model, freq)
+    frequencies = jnp.asarray(freq, dtype=lift.frequencies.dtype)
+    return eqx.tree_at(lambda m: m.lift_model.frequencies, model, frequencies)

@@ -34,6 +34,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array
 from scipy.optimize import brentq, fsolve
 
 from vivjax._precision import require_x64
@@ -404,7 +405,7 @@ def solve_statics(
     )
 
 
-def static_forces(model: Model, r):
+def static_forces(model: Model, r) -> Array:
     """Node forces at rest (for reactions), with lift switched off."""
     model = _still_model(model)
     z = jnp.zeros_like(r)

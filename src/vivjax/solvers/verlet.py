@@ -41,11 +41,12 @@ Dense output between steps: cubic Hermite from the states and rates at the step 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import diffrax
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array
 
 from vivjax.model import Model
 from vivjax.physics.damping import structural_rate_bound
@@ -53,6 +54,9 @@ from vivjax.physics.dynamics import State, rates_and_lift_stiffness
 from vivjax.physics.lift import lift_corrector, lift_predictor
 from vivjax.physics.stencils import to_nodes
 from vivjax.physics.structure import joint_stiffness
+
+# diffrax.RESULTS.successful: an equinox Enumeration member, which the checker sees as a str
+_Result = Any
 
 
 def _axpy(a, x, y):
@@ -68,13 +72,15 @@ class VelocityVerlet(diffrax.AbstractSolver):
         diffrax.ThirdOrderHermitePolynomialInterpolation
     )
 
-    def order(self, terms):
+    def order(self, terms) -> int:
         return 2
 
-    def init(self, terms, t0, t1, y0: State, args):
+    def init(self, terms, t0, t1, y0: State, args) -> tuple[State, Array | None]:
         return _rates(terms, t0, y0, args)
 
-    def step(self, terms, t0, t1, y0: State, args, solver_state, made_jump):
+    def step(
+        self, terms, t0, t1, y0: State, args, solver_state, made_jump
+    ) -> tuple[State, None, dict[str, Any], tuple[State, Array | None], _Result]:
         f0, j0 = solver_state
         if made_jump is not False:  # a discontinuity at t0: the stored rates are stale
             fresh = _rates(terms, t0, y0, args)
@@ -117,7 +123,7 @@ class VelocityVerlet(diffrax.AbstractSolver):
         dense_info = dict(y0=y0, y1=y1, k0=k0, k1=k1)
         return y1, None, dense_info, (f1, j1), diffrax.RESULTS.successful
 
-    def func(self, terms, t0, y0, args):
+    def func(self, terms, t0, y0, args) -> State:
         return terms.vf(t0, y0, args)
 
 
@@ -134,7 +140,7 @@ def _rates(terms, t, y: State, args):
     return barrier(rates_and_lift_stiffness(t, barrier(y), args))
 
 
-def frequency_bound(model: Model, segment_stiffness):
+def frequency_bound(model: Model, segment_stiffness) -> Array:
     """Gershgorin bound (rad/s) on the highest frequency of M^-1 K per node, with
     ``segment_stiffness`` (N/m per segment) acting between the two end nodes of each
     segment, plus bending, seabed and elastic supports (see
@@ -150,7 +156,7 @@ def frequency_bound(model: Model, segment_stiffness):
     return jnp.sqrt(jnp.max((k_node + k_bend + k_sea + k_sup) / mass))
 
 
-def highest_frequency_bound(model: Model):
+def highest_frequency_bound(model: Model) -> Array:
     """Upper bound (rad/s) on the highest natural frequency of the discretised riser.
 
     Gershgorin's theorem on M^-1 K per node, with the structural and contents mass only
@@ -165,7 +171,7 @@ def highest_frequency_bound(model: Model):
     return frequency_bound(model, 1.01 * ea_over_l0)
 
 
-def damping_rate_bound(model: Model):
+def damping_rate_bound(model: Model) -> Array:
     """Upper bound (1/s) on the damping rates of M^-1 C per node (Gershgorin, structure and
     contents mass only, as :func:`highest_frequency_bound`): the axial dampers C / l0 (N s/m,
     C the coefficient of the strain rate) of the two adjacent segments
@@ -189,13 +195,13 @@ def damping_rate_bound(model: Model):
     return element + structural_rate_bound(model, highest_frequency_bound(model))
 
 
-def stable_step_limit(omega, gamma):
+def stable_step_limit(omega, gamma) -> Array:
     """The largest stable step 2 / (sqrt(omega^2 + gamma^2) + gamma) (s) of the scheme on
     x'' + gamma x' + omega^2 x = 0 (module docstring); 2 / omega undamped."""
     return 2.0 / (jnp.sqrt(omega**2 + gamma**2) + gamma)
 
 
-def stable_time_step(model: Model, safety: float = 0.9):
+def stable_time_step(model: Model, safety: float = 0.9) -> Array:
     """``safety`` x :func:`stable_step_limit` of :func:`highest_frequency_bound` and
     :func:`damping_rate_bound` (s, a traceable scalar): the step :class:`VelocityVerlet`
     runs at by default.
