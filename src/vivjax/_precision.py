@@ -6,11 +6,13 @@ program running in float32 fails with a message that says how to fix it.
 """
 
 import jax
+import jax.numpy as jnp
 
 
 def require_x64() -> None:
-    """Raise ``RuntimeError`` unless JAX runs in float64 mode."""
-    if not jax.config.jax_enable_x64:
+    """Raise ``RuntimeError`` unless JAX runs in float64 mode (``jax_enable_x64``: float64
+    is then its own canonical dtype, not float32)."""
+    if jax.dtypes.canonicalize_dtype(jnp.float64) != jnp.float64:
         raise RuntimeError(
             "vivjax needs float64: call jax.config.update('jax_enable_x64', True) before "
             "building a model (or set the environment variable JAX_ENABLE_X64=1)."

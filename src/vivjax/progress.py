@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from typing import Any, Protocol
 
 
 def _in_notebook_with_widgets() -> bool:
@@ -35,6 +36,17 @@ def _clock(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
+class ProgressReporter(Protocol):
+    """What :func:`progress_bar` returns: a tqdm bar, a :class:`LineProgress` or a silent
+    reporter."""
+
+    def update(self, k: int = 1) -> Any: ...
+
+    def set_postfix(self, **values: Any) -> Any: ...
+
+    def close(self) -> Any: ...
+
+
 class LineProgress:
     """Plain progress lines on a stream, at most one every ``interval`` seconds."""
 
@@ -48,7 +60,7 @@ class LineProgress:
         initial: int = 0,
         interval: float | None = None,
         stream=None,
-    ):
+    ) -> None:
         self.total, self.desc, self.unit = total, desc, unit
         self.seconds_per_unit = seconds_per_unit
         self.n = initial
@@ -115,7 +127,7 @@ def progress_bar(
     *,
     seconds_per_unit: float | None = None,
     initial: int = 0,
-):
+) -> ProgressReporter:
     """A progress reporter with ``update(k)`` and ``close()``.
 
     ``enabled``: None shows progress (a bar on a terminal, lines elsewhere), False shows

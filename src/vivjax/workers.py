@@ -28,6 +28,8 @@ import logging
 import os
 import re
 import signal
+from collections.abc import Iterator
+from typing import Any
 
 __all__ = [
     "CLOSE_TIMEOUT",
@@ -130,7 +132,7 @@ def worker_setup() -> None:
 
 
 @contextlib.contextmanager
-def quiet_shutdown():
+def quiet_shutdown() -> Iterator[None]:
     """Dask's shutdown loggers at CRITICAL for the life of the block."""
     loggers = [logging.getLogger(name) for name in _SHUTDOWN_LOGGERS]
     levels = [lg.level for lg in loggers]
@@ -157,7 +159,7 @@ def dask_setup(worker) -> None:
 
 
 @contextlib.contextmanager
-def dask_client(workers: int | None = None, scheduler: str | None = None):
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Any]:
     """A ``Client`` of a new LocalCluster of ``workers`` processes, or of ``scheduler``."""
     from dask.distributed import Client, LocalCluster
 
@@ -168,6 +170,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         finally:
             close_quietly(client)
         return
+    if workers is None:
+        raise TypeError("dask_client: give the number of workers or a scheduler address")
     cluster = LocalCluster(
         n_workers=int(workers),
         processes=True,

@@ -212,7 +212,7 @@ def per_key(problem: CalibrationProblem, free: np.ndarray, fill) -> dict:
     return out
 
 
-def gauss_newton_covariance(problem: CalibrationProblem, values: dict):
+def gauss_newton_covariance(problem: CalibrationProblem, values: dict) -> tuple[dict, float]:
     """Gauss-Newton covariance of the free values at ``values``: ``s^2 (J^T J)^+``.
 
     Returns ``(covariance per key (size, size) with zero rows for fixed entries, s^2)``;

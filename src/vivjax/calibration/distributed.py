@@ -45,7 +45,9 @@ _GROUPS: OrderedDict = OrderedDict()
 KEEP = 1024
 
 
-def group_task(token: str, index: int, payload: dict, theta: np.ndarray):
+def group_task(
+    token: str, index: int, payload: dict, theta: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """The outputs of group ``index`` of the fit ``token`` at ``theta`` (NumPy arrays),
     the group prepared on its first task on this worker and kept."""
     worker_setup()
@@ -77,7 +79,7 @@ class DaskGroups:
     group as a task and returns their outputs one after the other in group order;
     ``close()`` releases the payloads and the workers' prepared groups."""
 
-    def __init__(self, client, payloads: list[dict]):
+    def __init__(self, client, payloads: list[dict]) -> None:
         self.client = client
         self.token = uuid.uuid4().hex[:12]
         self.calls = 0

@@ -33,6 +33,9 @@ Imports :mod:`vivjax.calibration.losses`, :mod:`vivjax.calibration.parameters` a
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -134,7 +137,7 @@ def chunk_batches(batches, chunks) -> tuple[RunBatch, ...]:
     )
 
 
-def kind_batches(problem: CalibrationProblem, kind: str):
+def kind_batches(problem: CalibrationProblem, kind: str) -> tuple[RunBatch, ...]:
     """The problem's batches with the adjoint of ``kind``'s solves."""
     return with_adjoint(problem.batches, _ADJOINT[kind])
 
@@ -208,7 +211,7 @@ def _padded(batch: RunBatch, size: int) -> RunBatch:
     return jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], extra, axis=0)]), batch)
 
 
-def prepare(payload: dict):
+def prepare(payload: dict) -> tuple[str, Callable, Any, tuple]:
     """The group of a :func:`payload` ready to evaluate: its function (jitted, shared by
     the groups of the same parameters) and its chunks as padded JAX arrays."""
     base, batches = jax.tree.map(
@@ -251,7 +254,7 @@ class LocalGroups:
     the outputs. The group goes through its :func:`payload` as on a worker (the same
     arrays, so the same compiled programs)."""
 
-    def __init__(self, problem: CalibrationProblem, kind: str):
+    def __init__(self, problem: CalibrationProblem, kind: str) -> None:
         chunks = make_chunks(run_counts(problem), problem.config.runs_per_batch)
         self._prepared = prepare(payload(problem, kind, chunks))
 

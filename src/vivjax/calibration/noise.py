@@ -121,7 +121,8 @@ def _sigma(run, name: str, index: np.ndarray, sources: dict):
 
 def _run_sigmas(problem: CalibrationProblem, record, names, flexible: bool):
     """Per run: the noise std of each channel used by the loss, and the sources."""
-    sigmas, sources = [], {}
+    sigmas: list[np.ndarray | tuple[np.ndarray, np.ndarray]] = []
+    sources: dict[str, dict] = {}
     runs = {r.name: r for r in record.runs}
     for name in names:
         run = runs[name]

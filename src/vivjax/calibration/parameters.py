@@ -36,11 +36,13 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import Array
 
 from vivjax.model import Hydrodynamics
 from vivjax.physics.coefficients import (
     AXIS_NAMES,
     COEFFICIENT_KEYS,
+    AbstractCoefficient,
     CoefficientTable,
     ConstantCoefficient,
 )
@@ -176,10 +178,16 @@ class ParameterSpec:
         return out
 
 
+def _bounds(spec: ParameterSpec) -> tuple[float, float]:
+    """(lo, hi) of a parameter with the "bounded" transform (its spec always has them)."""
+    assert spec.bounds is not None, f"{spec.key}: the bounded transform needs bounds"
+    return spec.bounds
+
+
 class Parameters:
     """A set of :class:`ParameterSpec`, with the map theta <-> coefficient values."""
 
-    def __init__(self, specs: list[ParameterSpec]):
+    def __init__(self, specs: list[ParameterSpec]) -> None:
         self.specs = tuple(specs)
         self.keys = tuple(s.key for s in specs)
         self.sizes = tuple(int(np.sum(s.free)) for s in specs)
@@ -192,7 +200,7 @@ class Parameters:
         if spec.transform == "log":
             return jnp.exp(theta)
         if spec.transform == "bounded":
-            lo, hi = spec.bounds
+            lo, hi = _bounds(spec)
             return lo + (hi - lo) * jax.nn.sigmoid(theta)
         return theta
 
@@ -200,7 +208,7 @@ class Parameters:
         if spec.transform == "log":
             return np.log(value)
         if spec.transform == "bounded":
-            lo, hi = spec.bounds
+            lo, hi = _bounds(spec)
             u = (value - lo) / (hi - lo)
             return np.log(u) - np.log1p(-u)
         return np.asarray(value, dtype=np.float64)
@@ -219,7 +227,7 @@ class Parameters:
             start += size
         return out
 
-    def free_values(self, values: dict):
+    def free_values(self, values: dict) -> Array:
         """The flat vector of free entries of a values dict (inverse of :meth:`place_free`)."""
         return jnp.concatenate([values[s.key][np.flatnonzero(s.free)] for s in self.specs])
 
@@ -234,7 +242,9 @@ class Parameters:
             start += size
         return out
 
-    def coefficient(self, spec: ParameterSpec, values, source: str = "vivjax calibrate"):
+    def coefficient(
+        self, spec: ParameterSpec, values, source: str = "vivjax calibrate"
+    ) -> AbstractCoefficient:
         if spec.reynolds is None:
             return ConstantCoefficient(values.reshape(()))
         names = ("reynolds", *(name for name, _ in spec.axes))
@@ -264,7 +274,7 @@ class Parameters:
         """Lift-model field name -> its calibrated value: a scalar for each lift constant
         (:data:`LIFT_CONSTANT_KEYS`), a :class:`CoefficientTable` for each lift table
         (:data:`LIFT_TABLE_KEYS`)."""
-        out = {}
+        out: dict[str, Array | AbstractCoefficient] = {}
         for s in self.specs:
             if s.key in LIFT_CONSTANT_KEYS:
                 out[LIFT_CONSTANT_KEYS[s.key]] = jnp.reshape(values[s.key], ())
@@ -272,7 +282,7 @@ class Parameters:
                 out[LIFT_TABLE_KEYS[s.key]] = self.coefficient(s, values[s.key])
         return out
 
-    def smoothness_residuals(self, values: dict):
+    def smoothness_residuals(self, values: dict) -> Array:
         """The changes of slope of every table along every axis (log10 Re along reynolds,
         the linear coordinate along the others) as one vector; :meth:`smoothness` is its
         sum of squares (empty without tables of 3 or more points along an axis)."""
@@ -290,7 +300,7 @@ class Parameters:
                 parts.append(jnp.diff(slope, axis=axis).reshape(-1))
         return jnp.concatenate(parts)
 
-    def smoothness(self, values: dict):
+    def smoothness(self, values: dict) -> Array:
         """Sum over tables and over every axis of the squared change of slope along that
         axis (log10 Re along reynolds, the linear coordinate along the others)."""
         return jnp.sum(self.smoothness_residuals(values) ** 2)

@@ -24,11 +24,13 @@ import contextlib
 import hashlib
 import os
 import secrets
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from types import ModuleType
 
 from vivjax.errors import UserError
 
+fcntl: ModuleType | None
 try:
     import fcntl
 except ImportError:  # pragma: no cover - Windows: no lock, the rest still works
@@ -115,7 +117,7 @@ def claim_output(
     option: str = "-o",
     *,
     folder: bool = False,
-):
+) -> Iterator[Path]:
     """Check an output against the command's ``inputs`` and hold its lock: ``with
     claim_output(out, inputs) as out: ...``.
 
@@ -157,7 +159,7 @@ def named_files(table, base_dir: str | os.PathLike) -> list[Path]:
 class OutputLock:
     """An exclusive lock on ``OUTPUT.lock`` for the life of a ``with`` block."""
 
-    def __init__(self, output: str | os.PathLike):
+    def __init__(self, output: str | os.PathLike) -> None:
         self.output = Path(output)
         self.path = _lock_path(self.output)
         self._fd: int | None = None

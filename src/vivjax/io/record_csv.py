@@ -120,7 +120,7 @@ def _read_run_csv(csv_path: Path, n_sensors: int | None):
     seen: dict[str, int] = {}
     valid_names = [*_CSV_SCALAR_COLUMNS, *(f"{b}_0" for b in _CSV_SENSOR_BASES)]
     for j, name in enumerate(header):
-        target = None
+        target: tuple[str, int | None] | None = None
         match = _SENSOR_COLUMN.match(name)
         if not name:
             add("empty column name", line=header_line, column=f"#{j + 1}")
@@ -186,7 +186,9 @@ def _read_run_csv(csv_path: Path, n_sensors: int | None):
         cell_problems[j] += 1
         if cell_problems[j] <= _MAX_CELL_PROBLEMS:
             add(text, line=line, column=header[j])
-        flagged.add(targets[j][0])
+        target = targets[j]
+        assert target is not None, "cells are checked in the columns of a dataset only"
+        flagged.add(target[0])
 
     short_rows: dict[int, list[int]] = {}  # cell count: lines
     for r, (line, cells) in enumerate(rows):
@@ -214,8 +216,11 @@ def _read_run_csv(csv_path: Path, n_sensors: int | None):
         problems.append(f"{csv_path}: {where}: {count} cells, the header has {ncol} columns")
     if not keep.any():  # every row refused above: nothing more to say about the columns
         return {}, problems, {"*"}
-    for j in np.flatnonzero(cell_problems > _MAX_CELL_PROBLEMS):
-        add(f"{cell_problems[j] - _MAX_CELL_PROBLEMS} more bad cells not listed", column=header[j])
+    for col in np.flatnonzero(cell_problems > _MAX_CELL_PROBLEMS):
+        add(
+            f"{cell_problems[col] - _MAX_CELL_PROBLEMS} more bad cells not listed",
+            column=header[col],
+        )
 
     lines = [line for line, _ in rows]
     values = values[keep]

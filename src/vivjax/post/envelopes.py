@@ -23,12 +23,13 @@ from collections.abc import Mapping, Sequence
 
 import jax.numpy as jnp
 import numpy as np
+from jax import Array
 from matplotlib.figure import Figure
 
 from vivjax.physics.structure import cross, safe_norm
 
 
-def time_window(values, times=None, t_start=None, t_end=None):
+def time_window(values, times=None, t_start=None, t_end=None) -> Array:
     """``values`` restricted to the samples with t_start <= t <= t_end (all when no times)."""
     values = jnp.asarray(values)
     if times is None:
@@ -69,7 +70,7 @@ def _unit(v):
     return v / jnp.where(n > 0, n, 1.0)[..., None]
 
 
-def node_tangents(r):
+def node_tangents(r) -> Array:
     """Unit tangent at each node of a line of nodes ``r`` (..., n_nodes, 3).
 
     Central difference (r_{i+1} - r_{i-1}) at interior nodes, one-sided at the two ends.

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+from jax import Array
 
 from vivjax.model import Model
 from vivjax.physics.dynamics import accelerations, apply_constraints, reactions
@@ -40,7 +41,7 @@ def _node_curvature(model: Model, kappa):
     return jnp.concatenate(parts)
 
 
-def section_results(model: Model, r, v, reaction_nodes):
+def section_results(model: Model, r, v, reaction_nodes) -> dict[str, Array]:
     """Tensions, curvature, moments and stresses for one state; reactions given per node."""
     sec = model.section
     tw = wall_tension(model, r, v)
@@ -68,7 +69,7 @@ def section_results(model: Model, r, v, reaction_nodes):
     )
 
 
-def dynamic_results(model: Model, t, r, v, lift_state, inline_state=None):
+def dynamic_results(model: Model, t, r, v, lift_state, inline_state=None) -> dict[str, Array]:
     """All result quantities for one saved state of a dynamic run (``inline_state``: the
     in-line VIV states, ``State.inline``, of a model with ``inline``)."""
     r, v = apply_constraints(model, t, r, v)
@@ -77,7 +78,7 @@ def dynamic_results(model: Model, t, r, v, lift_state, inline_state=None):
 
 
 @eqx.filter_jit
-def static_results(model: Model, r):
+def static_results(model: Model, r) -> dict[str, Array]:
     """Result quantities of a static equilibrium (reactions = -F on the prescribed DOFs)."""
     z = jnp.zeros_like(r)
     f = static_forces(model, r)
@@ -90,7 +91,9 @@ _batched_dynamic_results = eqx.filter_jit(
 )
 
 
-def batched_dynamic_results(model: Model, t, r, v, lift_state, inline_state=None):
+def batched_dynamic_results(
+    model: Model, t, r, v, lift_state, inline_state=None
+) -> dict[str, Array]:
     """:func:`dynamic_results` over a leading axis of saved states (t, r, v, lift and
     in-line states batched, the model shared), compiled once per shape."""
     return _batched_dynamic_results(model, t, r, v, lift_state, inline_state)

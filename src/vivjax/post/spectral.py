@@ -28,6 +28,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jax import Array
 from jax.scipy.special import gammaln
 
 from vivjax.post.fatigue import PA_PER_MPA, SNCurve
@@ -37,7 +38,9 @@ _LN2 = math.log(2.0)
 
 
 @partial(jax.jit, static_argnames=("nperseg", "overlap", "time_axis"))
-def psd_welch(x, dt: float, nperseg: int, overlap: float = 0.5, time_axis: int = 0):
+def psd_welch(
+    x, dt: float, nperseg: int, overlap: float = 0.5, time_axis: int = 0
+) -> tuple[Array, Array]:
     """One-sided PSD G(f) (units of x squared per Hz) by Welch's method; returns (f, G).
 
     Segments of ``nperseg`` samples overlapping by ``floor(overlap nperseg)``, each with its
@@ -80,17 +83,17 @@ class SpectralMoments(NamedTuple):
     m4: jnp.ndarray
 
     @property
-    def zero_crossing_rate(self):
+    def zero_crossing_rate(self) -> Array:
         """nu_0 = sqrt(m2 / m0) (1/s), mean up-crossings per second."""
         return jnp.sqrt(self.m2 / self.m0)
 
     @property
-    def peak_rate(self):
+    def peak_rate(self) -> Array:
         """nu_p = sqrt(m4 / m2) (1/s), peaks per second."""
         return jnp.sqrt(self.m4 / self.m2)
 
     @property
-    def irregularity(self):
+    def irregularity(self) -> Array:
         """gamma = m2 / sqrt(m0 m4), 1 for a narrow band."""
         return self.m2 / jnp.sqrt(self.m0 * self.m4)
 
@@ -111,7 +114,7 @@ def _log_range_scale(m0, m):
     return m * (jnp.log(2.0 / PA_PER_MPA) + 0.5 * jnp.log(m0))
 
 
-def narrow_band_damage_rate(moments: SpectralMoments, m: float, log_a: float):
+def narrow_band_damage_rate(moments: SpectralMoments, m: float, log_a: float) -> Array:
     """Damage per second, narrow band: nu_0 (2 sqrt(2 m0))^m Gamma(1 + m / 2) / a.
 
     Rayleigh-distributed amplitudes of a narrow-band Gaussian stress (standard deviation
@@ -152,7 +155,7 @@ def dirlik_parameters(moments: SpectralMoments) -> DirlikParameters:
     return DirlikParameters(d1, d2, d3, q, r)
 
 
-def dirlik_pdf(stress_range, moments: SpectralMoments):
+def dirlik_pdf(stress_range, moments: SpectralMoments) -> Array:
     """Dirlik's density p(S) (1/Pa) of rainflow ranges S (Pa); Z = S / (2 sqrt(m0)):
 
         p(S) = [D1 / Q e^{-Z/Q} + D2 Z / R^2 e^{-Z^2 / (2 R^2)} + D3 Z e^{-Z^2/2}] / (2 sqrt(m0)).
@@ -170,7 +173,7 @@ def dirlik_pdf(stress_range, moments: SpectralMoments):
     return p / scale
 
 
-def dirlik_damage_rate(moments: SpectralMoments, m: float, log_a: float):
+def dirlik_damage_rate(moments: SpectralMoments, m: float, log_a: float) -> Array:
     """Damage per second with Dirlik's density and a one-slope curve (closed form):
 
         D / T = nu_p (2 sqrt(m0))^m B / a,
@@ -190,7 +193,7 @@ def dirlik_damage_rate(moments: SpectralMoments, m: float, log_a: float):
 @partial(jax.jit, static_argnames=("curve", "thickness", "n_grid"))
 def dirlik_damage_rate_sn(
     moments: SpectralMoments, curve: SNCurve, thickness=None, n_grid: int = 4001
-):
+) -> Array:
     """Damage per second nu_p int p(S) / N(S) dS with Dirlik's density and ``curve``.
 
     For one- and two-slope curves (the slope changes at the curve's switch stress), with
@@ -209,9 +212,9 @@ def dirlik_damage_rate_sn(
     s_mpa = s * (curve.thickness_factor(thickness) / PA_PER_MPA)
     inv_n = jnp.exp(curve.m1 * jnp.log(jnp.where(s_mpa > 0, s_mpa, 1.0)) - curve.log_a1 * _LN10)
     if curve.two_slope:
-        inv_n2 = jnp.exp(
-            curve.m2 * jnp.log(jnp.where(s_mpa > 0, s_mpa, 1.0)) - curve.log_a2 * _LN10
-        )
+        m2, log_a2 = curve.m2, curve.log_a2
+        assert m2 is not None and log_a2 is not None, "a two-slope curve has m2 and log_a2"
+        inv_n2 = jnp.exp(m2 * jnp.log(jnp.where(s_mpa > 0, s_mpa, 1.0)) - log_a2 * _LN10)
         inv_n = jnp.where(s_mpa * PA_PER_MPA >= curve.switch_stress, inv_n, inv_n2)
     inv_n = jnp.where(s_mpa > 0, inv_n, 0.0)
     return moments.peak_rate * jnp.trapezoid(p * inv_n, z, axis=0)
@@ -227,7 +230,7 @@ def spectral_damage(
     method: str = "dirlik",
     overlap: float = 0.5,
     time_axis: int = 0,
-):
+) -> Array:
     """Damage over the history's duration T = nt dt from its Welch PSD (one-slope curve).
 
     ``method``: ``"dirlik"`` or ``"narrow_band"``. Shape: the history's other axes.

@@ -36,6 +36,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jax import Array
 
 from vivjax.physics.structure import cross, safe_norm
 
@@ -47,17 +48,17 @@ class PipeSection(NamedTuple):
     inner_radius: float
 
     @property
-    def wall_thickness(self):
+    def wall_thickness(self) -> float:
         """t = r_o - r_i (m)."""
         return self.outer_radius - self.inner_radius
 
     @property
-    def area(self):
+    def area(self) -> float:
         """A = pi (r_o^2 - r_i^2) (m^2)."""
         return jnp.pi * (self.outer_radius**2 - self.inner_radius**2)
 
     @property
-    def second_moment(self):
+    def second_moment(self) -> float:
         """I = pi (r_o^4 - r_i^4) / 4 (m^4)."""
         return 0.25 * jnp.pi * (self.outer_radius**4 - self.inner_radius**4)
 
@@ -121,12 +122,12 @@ def pipe_section(outer_diameter, wall_thickness, corrosion_allowance=0.0) -> Pip
     return PipeSection(ro, ri)
 
 
-def axial_stress(wall_tension, section: PipeSection):
+def axial_stress(wall_tension, section: PipeSection) -> Array:
     """sigma_a = T_w / A_wall (Pa): the wall tension, which carries the end-cap pressure load."""
     return jnp.asarray(wall_tension) / section.area
 
 
-def circumference_angles(n_points: int = 16):
+def circumference_angles(n_points: int = 16) -> Array:
     """theta_k = 2 pi k / n (rad), k = 0 .. n - 1, from e1 towards e2."""
     if n_points < 8:
         raise ValueError(f"circumference_angles: n_points = {n_points}, need at least 8")
@@ -142,7 +143,7 @@ def _fibre_radius(section: PipeSection, fibre: str):
 
 
 @partial(jax.jit, static_argnames=("n_points", "fibre"))
-def bending_stress(moment, section: PipeSection, n_points: int = 16, fibre: str = "outer"):
+def bending_stress(moment, section: PipeSection, n_points: int = 16, fibre: str = "outer") -> Array:
     """sigma_b(theta) = (c / I) (M1 sin theta - M2 cos theta) (Pa), shape (..., n_points).
 
     ``moment`` (..., 2) holds (M1, M2) in N m, the components of the bending moment vector on
@@ -165,7 +166,7 @@ def longitudinal_stress(
     fibre: str = "outer",
     scf: float = 1.0,
     time_axis: int = 0,
-):
+) -> Array:
     """sigma_L = sigma_mean + SCF (sigma - sigma_mean), sigma = T_w / A + sigma_b(theta) (Pa).
 
     Shape (..., n_points). The stress concentration factor multiplies the dynamic part of
@@ -183,7 +184,7 @@ def longitudinal_stress(
     return mean + scf * (sigma - mean)
 
 
-def lame_stresses(p_internal, p_external, section: PipeSection, radius):
+def lame_stresses(p_internal, p_external, section: PipeSection, radius) -> tuple[Array, Array]:
     """Hoop and radial stress (Pa) at ``radius`` of a thick-walled cylinder (Lame).
 
         sigma_theta = A + B / r^2,   sigma_r = A - B / r^2,
@@ -202,7 +203,7 @@ def lame_stresses(p_internal, p_external, section: PipeSection, radius):
     return a + b / r2, a - b / r2
 
 
-def von_mises_stress(longitudinal, hoop, radial):
+def von_mises_stress(longitudinal, hoop, radial) -> Array:
     """sigma_vm = sqrt(((s_L - s_h)^2 + (s_h - s_r)^2 + (s_r - s_L)^2) / 2) (Pa).
 
     The three stresses are taken as principal: shear from torsion and transverse shear is

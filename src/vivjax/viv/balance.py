@@ -38,6 +38,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from vivjax.physics.coefficients import AbstractCoefficient
+
 #: Venugopal's still-water drag coefficient C_sw of the amplitude term of r_sw
 STILL_WATER_DRAG = 0.25
 
@@ -81,8 +83,8 @@ class Coefficients(eqx.Module):
     """What the balance is differentiated in: the Ce and Ca coefficients, the modal
     structural damping ratio and a factor on the current speed (1: as given)."""
 
-    excitation: eqx.Module
-    added_mass: eqx.Module
+    excitation: AbstractCoefficient
+    added_mass: AbstractCoefficient
     damping_ratio: Float[Array, ""]
     speed_scale: Float[Array, ""]
 
@@ -91,12 +93,12 @@ def _safe(x, ok, fill=1.0):
     return jnp.where(ok, x, fill)
 
 
-def excitation_coefficient(coef: Coefficients, ad, fhat):
+def excitation_coefficient(coef: Coefficients, ad, fhat) -> Array:
     """Ce(A/D, f_hat); Re-independent (queried at the first point of its Re grid)."""
     return coef.excitation(jnp.zeros_like(ad), amplitude_ratio=ad, frequency_ratio=fhat)
 
 
-def added_mass_coefficient(coef: Coefficients, seg: Segments, ad, fhat):
+def added_mass_coefficient(coef: Coefficients, seg: Segments, ad, fhat) -> Array:
     """Ca of the model's ``added_mass_normal`` at the response (A/D, f_hat), Re = U D / nu."""
     u = coef.speed_scale * seg.speed
     return coef.added_mass(
@@ -109,19 +111,21 @@ def added_mass_coefficient(coef: Coefficients, seg: Segments, ad, fhat):
     )
 
 
-def reduced_frequency(seg: Segments, coef: Coefficients, omega, fhat_still):
+def reduced_frequency(seg: Segments, coef: Coefficients, omega, fhat_still) -> Array:
     """f_hat = f D / U; ``fhat_still`` where U = 0 (there p_Ce vanishes with U^2)."""
     u = coef.speed_scale * seg.speed
     moving = u > 0
     return jnp.where(moving, omega / (2 * jnp.pi) * seg.diameter / _safe(u, moving), fhat_still)
 
 
-def modal_mass(seg: Segments, phi2, ca):
+def modal_mass(seg: Segments, phi2, ca) -> Array:
     """M_n = sum_j (m_j + Ca_j m_a,j) w_j (kg)."""
     return jnp.sum((seg.mass + ca * seg.added_mass_unit) * phi2)
 
 
-def mode_frequency(seg, phi, phi2, stiffness, omega0, coef, amplitude, iterations, fhat_still):
+def mode_frequency(
+    seg, phi, phi2, stiffness, omega0, coef, amplitude, iterations, fhat_still
+) -> Array:
     """omega at the amplitude: the Rayleigh quotient K_n / M_n(Ca(a, f_hat(omega)))
     iterated from omega0 (``iterations`` >= 1)."""
     ad = amplitude * phi / seg.diameter
@@ -135,7 +139,9 @@ def mode_frequency(seg, phi, phi2, stiffness, omega0, coef, amplitude, iteration
     return omega
 
 
-def powers(seg: Segments, phi, phi2, stiffness, omega0, coef, amplitude, settings):
+def powers(
+    seg: Segments, phi, phi2, stiffness, omega0, coef, amplitude, settings
+) -> dict[str, Array]:
     """Per-segment fluid power p_f l (W), its excitation part, the zone mask, the
     structural power P_s (W), omega and the local A/D at ``amplitude`` (m)."""
     iterations, fhat_still = settings
@@ -178,13 +184,15 @@ def powers(seg: Segments, phi, phi2, stiffness, omega0, coef, amplitude, setting
     )
 
 
-def balance(seg, phi, phi2, stiffness, omega0, coef, amplitude, settings):
+def balance(seg, phi, phi2, stiffness, omega0, coef, amplitude, settings) -> Array:
     """G(A) = (P_fluid - P_s) / A (W/m)."""
     p = powers(seg, phi, phi2, stiffness, omega0, coef, amplitude, settings)
     return (jnp.sum(p["fluid"]) - p["structural"]) / amplitude
 
 
-def solve_amplitude(seg, phi, phi2, stiffness, omega0, coef, a_max_ratio, settings, steps=64):
+def solve_amplitude(
+    seg, phi, phi2, stiffness, omega0, coef, a_max_ratio, settings, steps=64
+) -> tuple[Array, Array]:
     """(A, status) of one mode: status 0 no response, 1 solved, 2 capped at A_max.
 
     ``a_max_ratio`` is the top of Ce's amplitude grid; A_max = a_max_ratio / max(phi / D).

@@ -21,6 +21,7 @@ import math
 
 import jax.numpy as jnp
 from jax.scipy.special import gammainc, gammaincc, gammaln
+from jaxtyping import Array
 
 from vivjax.post.fatigue import PA_PER_MPA, SNCurve
 from vivjax.post.spectral import SpectralMoments, narrow_band_damage_rate
@@ -31,7 +32,7 @@ def _log_scale(sigma_mpa, m):
     return m * jnp.log(2.0 * jnp.sqrt(2.0) * sigma_mpa)
 
 
-def rayleigh_damage_rate(sigma, frequency, curve: SNCurve, thickness=None):
+def rayleigh_damage_rate(sigma, frequency, curve: SNCurve, thickness=None) -> Array:
     """Damage per second (1/s) at stress standard deviations ``sigma`` (Pa, any shape) and
     ``frequency`` (Hz, broadcast); zero where sigma = 0. One-slope curves go through
     :func:`vivjax.post.spectral.narrow_band_damage_rate`."""
@@ -48,10 +49,12 @@ def rayleigh_damage_rate(sigma, frequency, curve: SNCurve, thickness=None):
     s_mpa = s * factor / PA_PER_MPA
     x = (curve.switch_stress / PA_PER_MPA) ** 2 / (8.0 * s_mpa**2)
     ln10 = math.log(10.0)
-    terms = 0.0
+    m2, log_a2 = curve.m2, curve.log_a2
+    assert m2 is not None and log_a2 is not None, "a two-slope curve has m2 and log_a2"
+    terms: Array | float = 0.0
     for m, log_a, part in (
         (curve.m1, curve.log_a1, gammaincc),
-        (curve.m2, curve.log_a2, gammainc),
+        (m2, log_a2, gammainc),
     ):
         k = 1.0 + 0.5 * m
         terms = terms + jnp.exp(_log_scale(s_mpa, m) + gammaln(k) - log_a * ln10) * part(k, x)

@@ -82,7 +82,7 @@ def _mode_solutions(problem: VIVProblem, coef: Coefficients, active=None):
     return jax.vmap(one)(sh.phi, sh.phi2, sh.stiffness, sh.omega0, active)
 
 
-def time_fractions(amplitude, power_in, competition: str, cutoff: float):
+def time_fractions(amplitude, power_in, competition: str, cutoff: float) -> Array:
     """tau_n of the competition rule (module docstring); all zero without a response."""
     live = amplitude > 0
     p = jnp.where(live, power_in, 0.0)
@@ -181,7 +181,7 @@ def _no_modes(problem: VIVProblem) -> dict:
     return out
 
 
-def log10_critical_life(problem: VIVProblem, coef: Coefficients):
+def log10_critical_life(problem: VIVProblem, coef: Coefficients) -> Array:
     """log10 of the life (years) at the critical point, -log10(DFF max d), the largest
     damage per year d over the joints and points (inf without damage)."""
     d = jnp.max(viv_response(problem, coef)["damage_per_year"])
