@@ -29,4 +29,7 @@ def test_mypy():
     p = subprocess.run(
         [sys.executable, "-m", "mypy", "src/vivjax"], cwd=ROOT, capture_output=True, text=True
     )
-    assert p.returncode == 0, (p.stdout + p.stderr)[-4000:]
+    if p.returncode != 0:
+        pytest.fail(
+            "mypy src/vivjax found errors:\n" + (p.stdout + p.stderr)[-4000:], pytrace=False
+        )
