@@ -33,6 +33,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import equinox as eqx
 import h5py
@@ -106,7 +107,7 @@ DASK_METHODS = ("adam", "levenberg_marquardt")
 REJECTED_AT_MINIMUM = 5
 
 
-def make_optimizer(config: CalibrationConfig):
+def make_optimizer(config: CalibrationConfig) -> optax.GradientTransformation:
     """The optax optimiser of ``[calibration.optimizer]`` (Adam or L-BFGS)."""
     if config.method == "adam":
         return optax.adam(config.learning_rate)
@@ -124,7 +125,9 @@ def _checkpoint_arrays(fingerprint: str, theta, leaves, history, iteration: int)
     return arrays
 
 
-def save_checkpoint(path: Path, fingerprint: str, theta, opt_state, history, iteration: int):
+def save_checkpoint(
+    path: Path, fingerprint: str, theta, opt_state, history, iteration: int
+) -> None:
     """Write ``theta``, the optimiser state and the loss history to ``path``: whole, under
     a temporary name flushed to the disk and renamed (:func:`~vivjax.io.files.durable_write`),
     with the SHA-256 of its contents (attribute ``digest``), so a killed fit leaves the
@@ -162,7 +165,9 @@ def _remove_stale_temporaries(path: Path) -> None:
             pass
 
 
-def load_checkpoint(path: Path, fingerprint: str, opt_state_template):
+def load_checkpoint(
+    path: Path, fingerprint: str, opt_state_template
+) -> tuple[np.ndarray, Any, list[float], int]:
     """``(theta, optimiser state, loss history, iteration)`` of a checkpoint of the same fit.
 
     **Raises:** :class:`~vivjax.calibration.config.CalibrationConfigError` when the
@@ -284,7 +289,7 @@ class _LeastSquares(eqx.Module):
     step: Callable = eqx.field(static=True)
     statics: dict = eqx.field(static=True)
 
-    def init_state(self, theta, n_residuals: int):
+    def init_state(self, theta, n_residuals: int) -> Any:
         """The solver's initial state at ``theta`` for ``n_residuals`` residuals (data
         and smoothness), its array leaves made concrete (strongly typed) and its static
         part the one cached for these shapes."""
@@ -464,6 +469,18 @@ def _fit_lbfgs(problem, ckpt, resume, progress, n_iter, stop) -> FitResult:
     )
 
 
+def _start(
+    ckpt: Path | None, resume: bool, fingerprint: str, theta, state
+) -> tuple[Any, Any, list[float], int]:
+    """``(theta, state, history, done)`` a fit starts from: those of the checkpoint
+    ``ckpt`` when resuming from one that exists (``state`` gives the structure of the
+    optimiser state it holds), else ``theta`` and ``state`` with no iteration done."""
+    if resume and ckpt is not None and ckpt.exists():
+        theta_np, state, history, done = load_checkpoint(ckpt, fingerprint, state)
+        return jnp.asarray(theta_np), state, history, done
+    return theta, state, [], 0
+
+
 def _fit_optax(problem, ckpt, resume, progress, n_iter, stop, opt, step, final) -> FitResult:
     """The iterations of an optax optimiser ``opt``: ``step(theta, state)`` gives the new
     parameters and state and the loss at ``theta``, ``final(theta)`` the loss."""
@@ -472,12 +489,8 @@ def _fit_optax(problem, ckpt, resume, progress, n_iter, stop, opt, step, final) 
     with jax.numpy_dtype_promotion("standard"):
         opt_state = opt.init(theta)
 
-    history: list[float] = []
-    done = 0
     fingerprint = config.fingerprint()
-    if resume and ckpt is not None and ckpt.exists():
-        theta_np, opt_state, history, done = load_checkpoint(ckpt, fingerprint, opt_state)
-        theta = jnp.asarray(theta_np)
+    theta, opt_state, history, done = _start(ckpt, resume, fingerprint, theta, opt_state)
     converged, failed, message = False, False, f"stopped after {n_iter} iterations"
     bar = progress_bar(n_iter, "calibrate", "it", progress, initial=min(done, n_iter))
     while done < n_iter:
@@ -550,12 +563,8 @@ def _fit_least_squares(
     ls = _least_squares_functions(problem)
     theta = jnp.asarray(params.initial_theta())
     dynamic, static = eqx.partition(ls.init_state(theta, _n_residuals(problem)), eqx.is_array)
-    history: list[float] = []
-    done = 0
     fingerprint = config.fingerprint()
-    if resume and ckpt is not None and ckpt.exists():
-        theta_np, dynamic, history, done = load_checkpoint(ckpt, fingerprint, dynamic)
-        theta = jnp.asarray(theta_np)
+    theta, dynamic, history, done = _start(ckpt, resume, fingerprint, theta, dynamic)
     state = eqx.combine(dynamic, static)
     accepted, rejected = int(state.num_accepted_steps), int(state.num_steps_since_acceptance)
     converged, failed, message = False, False, f"stopped after {n_iter} iterations"

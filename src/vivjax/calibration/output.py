@@ -131,34 +131,40 @@ def write_fit(
             for spec in problem.parameters.table_specs:
                 key = spec.key
                 if result.covariance is not None:
-                    ds = f[_group(key)].create_dataset("covariance", data=result.covariance[key])
-                    ds.attrs["units"] = "1"
-                    ds.attrs["long_name"] = f"Gauss-Newton covariance of the {key} values"
-                if identified is not None:
-                    ds = f[_group(key)].create_dataset(
-                        "identified", data=identified[key].astype(np.int8)
+                    _dimensionless(
+                        f[_group(key)],
+                        "covariance",
+                        result.covariance[key],
+                        f"Gauss-Newton covariance of the {key} values",
                     )
-                    ds.attrs["units"] = "1"
-                    ds.attrs["long_name"] = (
-                        f"1 where the {key} value is identified by the data or fixed, else 0"
+                if identified is not None:
+                    _dimensionless(
+                        f[_group(key)],
+                        "identified",
+                        identified[key].astype(np.int8),
+                        f"1 where the {key} value is identified by the data or fixed, else 0",
                     )
             g = f.create_group("fit")
             lift_keys = [k for k in problem.parameters.keys if k in LIFT_CONSTANT_KEYS]
             if lift_keys:
                 lm = g.create_group("lift_model")
                 for key in lift_keys:
-                    ds = lm.create_dataset(key, data=np.asarray(result.values[key]).reshape(()))
-                    ds.attrs["units"] = "1"
-                    ds.attrs["long_name"] = (
-                        f"fitted wake-oscillator constant {LIFT_CONSTANT_KEYS[key]}"
+                    ds = _dimensionless(
+                        lm,
+                        key,
+                        np.asarray(result.values[key]).reshape(()),
+                        f"fitted wake-oscillator constant {LIFT_CONSTANT_KEYS[key]}",
                     )
                     if result.covariance is not None:
                         ds.attrs["variance"] = float(result.covariance[key][0, 0])
                     if identified is not None:
                         ds.attrs["identified"] = int(identified[key][0])
-            ds = g.create_dataset("loss_history", data=result.loss_history)
-            ds.attrs["units"] = "1"
-            ds.attrs["long_name"] = "loss at each iteration (the last: at the fitted values)"
+            _dimensionless(
+                g,
+                "loss_history",
+                result.loss_history,
+                "loss at each iteration (the last: at the fitted values)",
+            )
             g.attrs["iterations"] = result.iterations
             g.attrs["converged"] = result.converged
             g.attrs["message"] = result.message
@@ -167,18 +173,21 @@ def write_fit(
             if result.residual_variance is not None:
                 g.attrs["residual_variance"] = result.residual_variance
             if uncertainty is not None:
-                ds = g.create_dataset("singular_values", data=uncertainty.singular_values)
-                ds.attrs["units"] = "1"
-                ds.attrs["long_name"] = "singular values of the column-scaled Jacobian"
+                _dimensionless(
+                    g,
+                    "singular_values",
+                    uncertainty.singular_values,
+                    "singular values of the column-scaled Jacobian",
+                )
                 g.attrs["degrees_of_freedom"] = uncertainty.degrees_of_freedom
                 g.attrs["n_data"] = uncertainty.n_data
                 g.attrs["singular_value_rtol"] = uncertainty.rtol
                 g.attrs["warnings"] = "\n".join(uncertainty.warnings)
             g.attrs["uncertainty_method"] = "gauss_newton" if bootstrap is None else "bootstrap"
             if bootstrap is not None:
-                ds = g.create_dataset("bootstrap_values", data=bootstrap.values)
-                ds.attrs["units"] = "1"
-                ds.attrs["long_name"] = "free values of each bootstrap refit"
+                _dimensionless(
+                    g, "bootstrap_values", bootstrap.values, "free values of each bootstrap refit"
+                )
                 g.attrs["bootstrap_failed"] = bootstrap.failed
             if noise is not None:
                 g.attrs["model_explains_data"] = int(noise.explained)
@@ -192,12 +201,25 @@ def write_fit(
         raise
 
 
-def simulated_observations(problem: CalibrationProblem, values: dict):
-    """Per rigid-cylinder batch: ``(names, ts (runs, nt), mask, simulated (runs, channels,
-    nt), measured)`` at ``values`` (NumPy), for plots and reports."""
+def _dimensionless(group: h5py.Group, name: str, data, long_name: str) -> h5py.Dataset:
+    """A dataset ``name`` of ``data`` in ``group`` with ``units = "1"`` and ``long_name``."""
+    ds = group.create_dataset(name, data=data)
+    ds.attrs["units"] = "1"
+    ds.attrs["long_name"] = long_name
+    return ds
+
+
+def _coefficients(problem: CalibrationProblem, values: dict) -> tuple:
+    """``(hydrodynamics, lift fields)`` of the problem at the coefficient ``values``."""
     values = {k: jnp.asarray(v) for k, v in values.items()}
     hydro = problem.parameters.hydrodynamics(problem.base_hydrodynamics, values)
-    lift = problem.parameters.lift_fields(values)
+    return hydro, problem.parameters.lift_fields(values)
+
+
+def simulated_observations(problem: CalibrationProblem, values: dict) -> list[tuple]:
+    """Per rigid-cylinder batch: ``(names, ts (runs, nt), mask, simulated (runs, channels,
+    nt), measured)`` at ``values`` (NumPy), for plots and reports."""
+    hydro, lift = _coefficients(problem, values)
     out = []
     for b, names in zip(problem.batches, problem.run_names, strict=True):
         if isinstance(b.data, FlexibleRunData):
@@ -219,13 +241,11 @@ def simulated_observations(problem: CalibrationProblem, values: dict):
     return out
 
 
-def simulated_flexible_statistics(problem: CalibrationProblem, values: dict):
+def simulated_flexible_statistics(problem: CalibrationProblem, values: dict) -> list[tuple]:
     """Per flexible-riser batch: ``(names, record path, sensor arc lengths (sensors,),
     measured and simulated RMS cross-flow acceleration (runs, sensors), measured and
     simulated modal amplitudes (runs, modes))`` at ``values`` (NumPy)."""
-    values = {k: jnp.asarray(v) for k, v in values.items()}
-    hydro = problem.parameters.hydrodynamics(problem.base_hydrodynamics, values)
-    lift = problem.parameters.lift_fields(values)
+    hydro, lift = _coefficients(problem, values)
     out = []
     for b, names, path in zip(
         problem.batches, problem.run_names, problem.batch_records, strict=True

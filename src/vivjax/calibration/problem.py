@@ -26,11 +26,13 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, Float
 
 from vivjax._precision import require_x64
 from vivjax.calibration.config import CalibrationConfig, CalibrationConfigError
@@ -120,6 +122,36 @@ def run_window(config: CalibrationConfig, run) -> tuple[tuple[float, float] | No
     return config.window, "calibration.data.window"
 
 
+def _sample_options(config: CalibrationConfig, run) -> dict:
+    """The keyword arguments of :func:`~vivjax.calibration.losses.make_run_data` and
+    :func:`~vivjax.calibration.losses.make_flexible_run_data` that ``[calibration.data]``
+    sets for ``run``: its window (and where it comes from), ``max_samples``, ``warmup``."""
+    window, window_key = run_window(config, run)
+    return dict(
+        window=window,
+        window_key=window_key,
+        max_samples=config.max_samples,
+        warmup=config.warmup,
+    )
+
+
+def _solve_settings(
+    config: CalibrationConfig, models, datas, kinematic: bool = False
+) -> SolveSettings:
+    """The solve settings of a batch from ``[calibration.simulation]``: the step budget of
+    :func:`_max_steps`; the warm-up solved apart and outside the gradient when
+    ``stop_gradient_warmup`` is set and there is a warm-up (free vibration: the warm-up to
+    the limit cycle outside the gradient)."""
+    return SolveSettings(
+        solver=config.solver,
+        rtol=config.rtol,
+        atol=config.atol,
+        max_steps=_max_steps(config, models, datas),
+        kinematic=kinematic,
+        detach_warmup=config.stop_gradient_warmup and config.warmup > 0,
+    )
+
+
 def build_problem(config: CalibrationConfig) -> CalibrationProblem:
     """Read and validate every record, model the selected runs, batch them per record.
 
@@ -202,16 +234,8 @@ def _rigid_batch(config: CalibrationConfig, record: Record, runs, weights):
     )
 
     def data(run, nt=None):
-        window, window_key = run_window(config, run)
         return make_run_data(
-            run,
-            window=window,
-            window_key=window_key,
-            max_samples=config.max_samples,
-            warmup=config.warmup,
-            nt=nt,
-            weights=weights,
-            channels=config.channels,
+            run, **_sample_options(config, run), nt=nt, weights=weights, channels=config.channels
         )
 
     nt = max(int(data(r).ts.shape[0]) for r in runs)
@@ -223,19 +247,14 @@ def _rigid_batch(config: CalibrationConfig, record: Record, runs, weights):
         count += int(np.sum(w[1:] > 0))
     fixed_all = all(bool(np.all(np.asarray(m.boundary.fixed))) for m in models)
     no_states = models[0].lift_model.n_states == 0
-    settings = SolveSettings(
-        solver=config.solver,
-        rtol=config.rtol,
-        atol=config.atol,
-        max_steps=_max_steps(config, models, datas),
-        kinematic=config.kinematic == "auto" and fixed_all and no_states,
-        # free vibration: the warm-up to the limit cycle outside the gradient
-        detach_warmup=config.stop_gradient_warmup and config.warmup > 0,
-    )
+    kinematic = config.kinematic == "auto" and fixed_all and no_states
+    settings = _solve_settings(config, models, datas, kinematic)
     return (RunBatch(models=stack(models), data=stack(datas), settings=settings), run_notes, count)
 
 
-def sensor_names(n_sensors: int, n_gauges: int, n_targets: int = 0):
+def sensor_names(
+    n_sensors: int, n_gauges: int, n_targets: int = 0
+) -> tuple[list[str], list[str], list[str]]:
     """Names of a flexible record's sensors: ``a1 .. an`` the accelerometers in the order
     of ``sensor_arc_length``, ``g1 .. gm`` the strain gauges in the order of
     ``gauge_arc_length``, ``t1 .. tk`` the tracking targets in the order of
@@ -248,7 +267,7 @@ def sensor_names(n_sensors: int, n_gauges: int, n_targets: int = 0):
 
 def sensor_switches(
     config: CalibrationConfig, record: Record, n_sensors: int, n_gauges: int, n_targets: int = 0
-):
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(sensor_on (n_sensors,), gauge_on (n_gauges,), target_on (n_targets,))``: 0 for
     a sensor that ``calibration.data.exclude_sensors`` leaves out, 1 otherwise. Raises
     ``ValueError`` (one line) for a name the record does not have."""
@@ -316,45 +335,28 @@ def _flexible_batch(config: CalibrationConfig, record: Record, runs, weights):
     projector[:, sensor_on > 0] = modal_projector(shapes[:, sensor_on > 0])
 
     def data(run, nt=None):
-        window, window_key = run_window(config, run)
-        cutoff = 0.0
-        if config.modal_quantity == "displacement":
-            cutoff = config.modal_cutoff if config.modal_cutoff is not None else -1.0
-        d = make_flexible_run_data(
-            run,
-            sensor_weights,
-            projector,
-            window=window,
-            window_key=window_key,
-            max_samples=config.max_samples,
-            warmup=config.warmup,
-            nt=nt,
-            weights=weights,
-            f_low=max(cutoff, 0.0),
-            gauges=gauges,
-            sensor_on=sensor_on,
-            gauge_on=gauge_on,
-            target_weights=target_weights,
-            target_on=target_on,
-        )
-        if cutoff < 0:  # default cut-off: 0.3 times the measured dominant frequency
-            d = make_flexible_run_data(
+        def make(f_low):
+            return make_flexible_run_data(
                 run,
                 sensor_weights,
                 projector,
-                window=window,
-                window_key=window_key,
-                max_samples=config.max_samples,
-                warmup=config.warmup,
+                **_sample_options(config, run),
                 nt=nt,
                 weights=weights,
-                f_low=0.3 * float(d.freq_grid[len(d.freq_grid) // 2]),
+                f_low=f_low,
                 gauges=gauges,
                 sensor_on=sensor_on,
                 gauge_on=gauge_on,
                 target_weights=target_weights,
                 target_on=target_on,
             )
+
+        cutoff = 0.0
+        if config.modal_quantity == "displacement":
+            cutoff = config.modal_cutoff if config.modal_cutoff is not None else -1.0
+        d = make(max(cutoff, 0.0))
+        if cutoff < 0:  # default cut-off: 0.3 times the measured dominant frequency
+            d = make(0.3 * float(d.freq_grid[len(d.freq_grid) // 2]))
         return d
 
     nt = max(int(data(r).ts.shape[0]) for r in runs)
@@ -373,18 +375,11 @@ def _flexible_batch(config: CalibrationConfig, record: Record, runs, weights):
     for note, d in zip(run_notes, datas, strict=True):
         note["modal_amplitude"] = np.asarray(d.modal)
         note["dominant_mode"] = dominant_mode(d.modal)
-    settings = SolveSettings(
-        solver=config.solver,
-        rtol=config.rtol,
-        atol=config.atol,
-        max_steps=_max_steps(config, models, datas),
-        kinematic=False,
-        detach_warmup=config.stop_gradient_warmup and config.warmup > 0,
-    )
+    settings = _solve_settings(config, models, datas)
     return (RunBatch(models=stack(models), data=stack(datas), settings=settings), run_notes, count)
 
 
-def with_adjoint(batches, adjoint: str):
+def with_adjoint(batches, adjoint: str) -> tuple[RunBatch, ...]:
     """The batches with their solves differentiated by ``adjoint`` ("checkpoint" for
     gradients, "forward" for Jacobians)."""
     return tuple(
@@ -393,14 +388,18 @@ def with_adjoint(batches, adjoint: str):
     )
 
 
-def residual_vector(parameters: Parameters, values: dict, base_hydrodynamics, batches):
+def residual_vector(
+    parameters: Parameters, values: dict, base_hydrodynamics, batches
+) -> Float[Array, " residuals"]:
     """All residuals of all runs as one flat vector (the loss is its sum of squares)."""
     hydro = parameters.hydrodynamics(base_hydrodynamics, values)
     lift = parameters.lift_fields(values)
     return jnp.concatenate([batch_residuals(hydro, b, lift).reshape(-1) for b in batches])
 
 
-def theta_residuals(theta, problem_arrays, parameters: Parameters, smoothness: float):
+def theta_residuals(
+    theta, problem_arrays, parameters: Parameters, smoothness: float
+) -> Float[Array, " residuals"]:
     """The residuals whose sum of squares is :func:`total_loss` at ``theta``: those of all
     runs, then ``sqrt(smoothness)`` times the tables' changes of slope."""
     base_hydro, batches = problem_arrays
@@ -412,7 +411,9 @@ def theta_residuals(theta, problem_arrays, parameters: Parameters, smoothness: f
     return r
 
 
-def total_loss(theta, problem_arrays, parameters: Parameters, smoothness: float):
+def total_loss(
+    theta, problem_arrays, parameters: Parameters, smoothness: float
+) -> Float[Array, ""]:
     """Loss at the unconstrained parameters ``theta``: sum of squared residuals over all
     runs plus ``smoothness`` times the table roughness. ``problem_arrays`` is
     ``(base_hydrodynamics, batches)``."""
@@ -447,7 +448,7 @@ def parameters_key(specs) -> tuple:
     )
 
 
-def compiled(problem: CalibrationProblem, what: str, make: Callable[[], object]):
+def compiled(problem: CalibrationProblem, what: str, make: Callable[[], object]) -> Any:
     """The function ``make()`` built once per ``what`` and per parameter set, loss and
     optimiser of ``problem`` (a jitted function reused by every such problem)."""
     c = problem.config
@@ -458,7 +459,9 @@ def compiled(problem: CalibrationProblem, what: str, make: Callable[[], object])
     return _COMPILED[key]
 
 
-def loss_and_grad(problem: CalibrationProblem):
+def loss_and_grad(
+    problem: CalibrationProblem,
+) -> Callable[[Any], tuple[Float[Array, ""], Float[Array, " theta"]]]:
     """A jitted ``theta -> (loss, gradient)`` of the problem (compiled once, reused)."""
     arrays = (problem.base_hydrodynamics, problem.batches)
     params, smooth = problem.parameters, problem.config.smoothness

@@ -124,13 +124,13 @@ class SNCurve:
             return 0.0
         return PA_PER_MPA * 10.0 ** ((self.log_a1 - np.log10(self.n_switch)) / self.m1)
 
-    def thickness_factor(self, thickness=None):
+    def thickness_factor(self, thickness=None) -> float | np.ndarray:
         """(t / t_ref)^k for t > t_ref, else 1 (no correction below the reference)."""
         if thickness is None:
             return 1.0
         return np.maximum(np.asarray(thickness, dtype=float) / self.t_ref, 1.0) ** self.k
 
-    def cycles(self, stress_range, thickness=None):
+    def cycles(self, stress_range, thickness=None) -> np.ndarray:
         """Cycles to failure N at stress ranges ``stress_range`` (Pa); inf at a zero range."""
         s = np.asarray(stress_range, dtype=float) * self.thickness_factor(thickness)
         s_mpa = s / PA_PER_MPA
@@ -222,21 +222,21 @@ def history_damage(stress, curve: SNCurve, thickness=None, time_axis: int = 0) -
     return out.reshape(s.shape[:-1])
 
 
-def damage_per_year(damage, duration):
+def damage_per_year(damage, duration) -> np.ndarray:
     """Damage rate (1/year) of a damage accumulated over a simulated ``duration`` (s)."""
     if duration <= 0:
         raise ValueError(f"damage_per_year: duration = {duration} s, need > 0")
     return np.asarray(damage, dtype=float) * (SECONDS_PER_YEAR / duration)
 
 
-def fatigue_life(damage_rate, dff: float = 1.0):
+def fatigue_life(damage_rate, dff: float = 1.0) -> np.ndarray:
     """Fatigue life (years) = 1 / (damage per year x DFF); inf where the rate is zero."""
     rate = np.asarray(damage_rate, dtype=float) * dff
     with np.errstate(divide="ignore"):
         return np.where(rate > 0, 1.0 / rate, np.inf)
 
 
-def section_life(damage_rate, dff: float = 1.0, point_axis: int = -1):
+def section_life(damage_rate, dff: float = 1.0, point_axis: int = -1) -> np.ndarray:
     """Life (years) of each section: the minimum over the points around it (``point_axis``)."""
     return fatigue_life(np.max(np.asarray(damage_rate, dtype=float), axis=point_axis), dff)
 
@@ -257,7 +257,7 @@ def combined_damage_rate(cases) -> np.ndarray:
     return sum(p * np.asarray(d, dtype=float) for (d, _), p in zip(cases, probs, strict=True))
 
 
-def combined_life(cases, dff: float = 1.0):
+def combined_life(cases, dff: float = 1.0) -> np.ndarray:
     """Fatigue life (years) per point of load cases [(damage_rate_per_point, probability)].
 
     L = 1 / (DFF sum_c P_c D_c); :func:`section_life` on the weighted rate gives the life

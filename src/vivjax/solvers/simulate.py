@@ -36,8 +36,12 @@ from vivjax.solvers.imex import default_time_step as imex_time_step
 from vivjax.solvers.verlet import VelocityVerlet, stable_time_step
 
 CONSTANT_STEP_SOLVERS = tuple(FIXED_STEP_SOLVERS)  # ("verlet", "imex")
+#: The solver types that always run at a constant step (the lean loop of
+#: :mod:`vivjax.solvers.fixed_step`).
+CONSTANT_STEP_TYPES = (VelocityVerlet, IMEXNewmark)
 
-SOLVERS = {
+#: Solver names (the ``simulation.solver`` values) and their classes.
+SOLVERS: dict[str, type[diffrax.AbstractSolver]] = {
     "verlet": VelocityVerlet,
     "imex": IMEXNewmark,
     "dopri5": diffrax.Dopri5,
@@ -47,6 +51,34 @@ SOLVERS = {
     "bosh3": diffrax.Bosh3,
     "kvaerno5": diffrax.Kvaerno5,
 }
+
+
+def resolve_solver(solver: str | diffrax.AbstractSolver) -> diffrax.AbstractSolver:
+    """The solver object of ``solver``: a name of :data:`SOLVERS` gives a new instance of
+    its class, a diffrax solver object is returned as it is. Raises ``ValueError`` naming
+    the allowed names for another string."""
+    if isinstance(solver, diffrax.AbstractSolver):
+        return solver
+    if solver not in SOLVERS:
+        raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
+    return SOLVERS[solver]()
+
+
+def solver_name(solver: str | diffrax.AbstractSolver) -> str:
+    """The name of a solver in :data:`SOLVERS` (for messages and the fixed-step loop): the
+    name itself, or the name of a solver object's class; the class name for a solver
+    object of another class."""
+    if isinstance(solver, str):
+        return solver
+    for name, cls in SOLVERS.items():
+        if type(solver) is cls:
+            return name
+    return type(solver).__name__
+
+
+def is_constant_step(solver: str | diffrax.AbstractSolver) -> bool:
+    """Whether ``solver`` always runs at a constant step (:data:`CONSTANT_STEP_TYPES`)."""
+    return isinstance(resolve_solver(solver), CONSTANT_STEP_TYPES)
 
 
 class StepSizeError(UserError, ValueError):
@@ -136,7 +168,7 @@ def solve_dynamics(
     t1,
     ts,
     *,
-    solver: str = "dopri5",
+    solver: str | diffrax.AbstractSolver = "dopri5",
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int = 100_000,
@@ -147,20 +179,19 @@ def solve_dynamics(
 ) -> diffrax.Solution:
     """Integrate from ``y0`` at ``t0`` to ``t1``, saving at ``ts``. Jittable and
     differentiable (``RecursiveCheckpointAdjoint`` by default, memory bounded by
-    ``max_steps``). ``solver`` names a diffrax solver (see :data:`SOLVERS`); implicit
-    solvers (``kvaerno5``) use a PID controller too. ``constant_step`` (or ``rtol = 0``)
-    with ``dt0`` gives a constant step ``dt0``. ``verlet`` and ``imex`` always run at a
-    constant step: ``dt0``, by default :func:`vivjax.solvers.verlet.stable_time_step` and
+    ``max_steps``). ``solver`` is a diffrax solver or its name (see :data:`SOLVERS`,
+    :func:`resolve_solver`); implicit solvers (``kvaerno5``) use a PID controller too.
+    ``constant_step`` (or ``rtol = 0``) with ``dt0`` gives a constant step ``dt0``.
+    ``verlet`` and ``imex`` always run at a constant step: ``dt0``, by default :func:`vivjax.solvers.verlet.stable_time_step` and
     :func:`vivjax.solvers.imex.default_time_step` (rtol and atol unused)."""
     term = rhs_term()
-    if solver not in SOLVERS:
-        raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
-    if solver in CONSTANT_STEP_SOLVERS:
+    method = resolve_solver(solver)
+    if isinstance(method, CONSTANT_STEP_TYPES):
         controller = diffrax.ConstantStepSize()
         if dt0 is None:
             dt0 = (
                 stable_time_step(model)
-                if solver == "verlet"
+                if isinstance(method, VelocityVerlet)
                 else imex_time_step(model, y0.position, t0)
             )
     elif (constant_step or rtol == 0) and dt0 is not None:
@@ -169,7 +200,7 @@ def solve_dynamics(
         controller = diffrax.PIDController(rtol=rtol, atol=atol)
     return diffrax.diffeqsolve(
         term,
-        SOLVERS[solver](),
+        method,
         t0=t0,
         t1=t1,
         dt0=dt0,
@@ -184,7 +215,7 @@ def solve_dynamics(
 
 
 @eqx.filter_jit
-def _chunk(model, y0, t0, t1, ts, solver, rtol, atol, max_steps, dt0):
+def _chunk(model, y0, t0, t1, ts, solver: diffrax.AbstractSolver, rtol, atol, max_steps, dt0):
     sol = solve_dynamics(
         model,
         y0,
@@ -203,7 +234,7 @@ def _chunk(model, y0, t0, t1, ts, solver, rtol, atol, max_steps, dt0):
 
 
 @eqx.filter_jit
-def _fixed_chunk(model, y0, t0, dt, n_outputs, steps_per_output, solver):
+def _fixed_chunk(model, y0, t0, dt, n_outputs, steps_per_output, solver: str):
     ys = integrate_fixed_step(model, y0, t0, dt, n_outputs, steps_per_output, solver)
     return ys, jnp.all(jnp.isfinite(ys.position), axis=(1, 2))
 
@@ -229,7 +260,7 @@ def simulate(
     duration: float,
     output_interval: float,
     *,
-    solver: str = "dopri5",
+    solver: str | diffrax.AbstractSolver = "dopri5",
     rtol: float = 1e-6,
     atol: float = 1e-8,
     max_steps: int | None = None,
@@ -248,7 +279,8 @@ def simulate(
     Output k (1-based) is at ``t_start + (start_index + k) * output_interval``, and the state
     ``y0`` is the one at output ``start_index``: a resumed run passes the index of its
     checkpoint, so its times and chunk boundaries are bit-for-bit those of an uninterrupted
-    run. ``time_step`` runs the solver at that constant step; ``verlet`` and ``imex`` always
+    run. ``solver`` is a name of :data:`SOLVERS` or a solver object (:func:`resolve_solver`).
+    ``time_step`` runs the solver at that constant step; ``verlet`` and ``imex`` always
     run at a constant step, by default :func:`vivjax.solvers.verlet.stable_time_step` or
     :func:`vivjax.solvers.imex.default_time_step`, rounded down so that a whole number of steps fits
     in ``output_interval`` (outputs fall on step ends); ``imex``'s is computed at
@@ -257,6 +289,9 @@ def simulate(
     :class:`SimulationError` if a chunk fails."""
     require_x64()
     check_switches(model)
+    method = resolve_solver(solver)
+    name = solver_name(method)
+    constant = isinstance(method, CONSTANT_STEP_TYPES)
     n_out = int(round(duration / output_interval))
     if n_out < 1:
         raise ValueError("duration must be at least one output_interval")
@@ -265,10 +300,10 @@ def simulate(
     chunk = min(chunk_outputs, start_index + n_out)
     t_end = t_start + (start_index + n_out) * output_interval
     dt0 = None
-    if solver in CONSTANT_STEP_SOLVERS or time_step is not None:
+    if constant or time_step is not None:
         if time_step is not None:
             step = float(time_step)
-            if solver == "verlet":
+            if isinstance(method, VelocityVerlet):
                 limit = float(_stable_time_step(model, safety=1.0))
                 if step > limit:
                     raise StepSizeError(
@@ -277,12 +312,12 @@ def simulate(
                         f"at most {limit:.6g} s (the default is 0.9 of it), or solver = "
                         "'imex' for larger steps"
                     )
-        elif solver == "verlet":
+        elif isinstance(method, VelocityVerlet):
             step = float(_stable_time_step(model))
         else:
             at = y0.position if step_position is None else step_position
             step = float(_imex_time_step(model, jnp.asarray(at), jnp.asarray(t_start)))
-        if solver in CONSTANT_STEP_SOLVERS:
+        if constant:
             per_output = int(np.ceil(output_interval / step * (1 - 1e-12)))
             step = output_interval / per_output
         dt0 = jnp.asarray(step)
@@ -310,10 +345,10 @@ def simulate(
         t1 = float(ts_np[-1])
         # the chunk ends on a multiple of `chunk` outputs of the whole run
         take = min(chunk - first % chunk, n_out - done)
-        if solver in CONSTANT_STEP_SOLVERS:
+        if constant:
             # the lean loop (vivjax.solvers.fixed_step); a last, shorter chunk runs the full chunk
             # (one compiled function) and keeps its first outputs
-            ys, finite = _fixed_chunk(model, y, jnp.asarray(t0), dt0, chunk, per_output, solver)
+            ys, finite = _fixed_chunk(model, y, jnp.asarray(t0), dt0, chunk, per_output, name)
             ok = bool(jnp.all(finite[:take]))
             nsteps = take * per_output
         else:
@@ -323,7 +358,7 @@ def simulate(
                 jnp.asarray(t0),
                 jnp.asarray(t1),
                 jnp.asarray(ts_np),
-                solver,
+                method,
                 rtol,
                 atol,
                 max_steps,
@@ -345,7 +380,7 @@ def simulate(
                     n_good,
                     ts_np,
                     t0,
-                    solver,
+                    name,
                     nsteps,
                     max_steps,
                     step if dt0 is not None else None,

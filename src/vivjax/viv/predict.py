@@ -62,7 +62,7 @@ def excitation_band(excitation) -> tuple[float, float]:
     return float(grid[ce0 > 0].min()), float(grid[ce0 > 0].max())
 
 
-def model_excitation(model):
+def model_excitation(model) -> CoefficientTable:
     """Ce of the model's response lift model, or the built-in ``"synthetic"`` table."""
     ce = getattr(model.lift_model, "excitation", None)
     return ce if ce is not None else excitation_table("synthetic")
@@ -134,7 +134,7 @@ class VIVPrediction:
     inline: VIVPrediction | None = None
 
     @property
-    def damage_per_year(self):
+    def damage_per_year(self) -> np.ndarray | None:
         """(J, P) 1/year: the cross-flow damage, plus the in-line one with ``inline``
         (None without a fatigue config)."""
         d = self.response.get("damage_per_year")
@@ -144,7 +144,7 @@ class VIVPrediction:
 
     def log10_critical_life(
         self, coefficients: Coefficients | None = None, inline_coefficients=None
-    ):
+    ) -> jax.Array:
         """log10 of the life (years) at the critical point for ``coefficients`` (default:
         those of the prediction), a jax scalar to differentiate: ``jax.grad`` of it with
         respect to a :class:`~vivjax.viv.balance.Coefficients` gives d log10(life) / d every
@@ -235,7 +235,7 @@ def build_problem(
     ca_iterations: int | None = None,
     profile_speeds=None,
     direction: str = "cross_flow",
-):
+) -> tuple[VIVProblem, Coefficients, dict]:
     """(VIVProblem, Coefficients without damping, info dict) of the candidate modes.
 
     ``direction`` ``"cross_flow"`` (the lift direction t x e_D) or ``"in_line"`` (the flow's
@@ -396,7 +396,35 @@ def build_problem(
     return problem, coef, info
 
 
-def _critical(dpy, info, dff):
+def _damping_ratio(structural_damping_ratio: float) -> float:
+    """The structural damping ratio as a float; ``ValueError`` unless finite and >= 0."""
+    zeta = float(structural_damping_ratio)
+    if not (math.isfinite(zeta) and zeta >= 0):
+        raise ValueError(f"structural_damping_ratio = {zeta!r}: must be finite and >= 0")
+    return zeta
+
+
+def _damped_problem(
+    model, r_static, zeta: float, **options
+) -> tuple[VIVProblem, Coefficients, dict]:
+    """:func:`build_problem` (``options`` its keyword arguments) with the modal damping
+    ratio ``zeta`` of every mode placed in the coefficients."""
+    problem, coef, info = build_problem(model, r_static, **options)
+    coef = eqx.tree_at(lambda c: c.damping_ratio, coef, jnp.asarray(zeta))
+    return problem, coef, info
+
+
+def _settings(zeta: float, competition: str, cutoff: float, ca_iterations: int) -> dict:
+    """The ``settings`` of a prediction: damping ratio, competition, cut-off, Ca iterations."""
+    return dict(
+        structural_damping_ratio=zeta,
+        competition=competition,
+        cutoff=float(cutoff),
+        ca_iterations=ca_iterations,
+    )
+
+
+def _critical(dpy, info, dff) -> dict:
     """The joint and angle of the largest damage per year ``dpy`` (J, P), its life."""
     j, p = np.unravel_index(int(np.argmax(dpy)), dpy.shape)
     worst = float(dpy[j, p])
@@ -408,7 +436,7 @@ def _critical(dpy, info, dff):
     )
 
 
-def model_inline_excitation(model):
+def model_inline_excitation(model) -> CoefficientTable | None:
     """The Ce_IL table of the model's ``[hydrodynamics.inline]`` (None without one, or
     with ``excite`` off)."""
     inline = getattr(model, "inline", None)
@@ -449,21 +477,19 @@ def predict_viv(
       damage (docs/viv.md, "In-line VIV").
     """
     require_x64()
-    zeta = float(structural_damping_ratio)
-    if not (math.isfinite(zeta) and zeta >= 0):
-        raise ValueError(f"structural_damping_ratio = {zeta!r}: must be finite and >= 0")
+    zeta = _damping_ratio(structural_damping_ratio)
     if isinstance(inline_excitation, str):
         if inline_excitation != "model":
             raise ValueError(
                 f"inline_excitation = {inline_excitation!r}: a Ce_IL table, None or 'model'"
             )
         inline_excitation = model_inline_excitation(model)
-    settings = dict(structural_damping_ratio=zeta, competition=competition, cutoff=float(cutoff))
 
     def one(direction, table, shapes):
-        problem, coef, info = build_problem(
+        problem, coef, info = _damped_problem(
             model,
             r_static,
+            zeta,
             modes=shapes,
             excitation=table,
             fatigue=fatigue,
@@ -472,7 +498,6 @@ def predict_viv(
             ca_iterations=ca_iterations,
             direction=direction,
         )
-        coef = eqx.tree_at(lambda c: c.damping_ratio, coef, jnp.asarray(zeta))
         res = {k: np.asarray(v) for k, v in jax.jit(viv_response)(problem, coef).items()}
         live = res["amplitude"] > 0
         dominant = int(np.argmax(np.where(live, res["power_in"], -np.inf))) if live.any() else None
@@ -488,7 +513,7 @@ def predict_viv(
             response=res,
             dominant=dominant,
             critical=critical,
-            settings=dict(settings, ca_iterations=problem.ca_iterations),
+            settings=_settings(zeta, competition, cutoff, problem.ca_iterations),
             **info,
         )
 

@@ -36,8 +36,11 @@ from vivjax.physics.waves import NoWaves
 from vivjax.viv.predict import (
     DEFAULT_CUTOFF,
     DEFAULT_DAMPING_RATIO,
+    _critical,
+    _damped_problem,
+    _damping_ratio,
     _full_current_time,
-    build_problem,
+    _settings,
 )
 from vivjax.viv.response import viv_response
 
@@ -52,11 +55,11 @@ class ScaledCurrent(AbstractCurrent):
     scale: jax.Array
 
     @property
-    def ramp(self):
+    def ramp(self) -> object | None:
         """The start-up ramp of ``base`` (None without one)."""
         return getattr(self.base, "ramp", None)
 
-    def velocity(self, t, x):
+    def velocity(self, t, x) -> jax.Array:
         return self.scale * self.base.velocity(t, x)
 
 
@@ -154,7 +157,7 @@ def _current_flows(model, t, r, currents):
     return eqx.filter_vmap(lambda c: _flow_one(model, t, r, c))(currents)
 
 
-def profile_flows(model, r_static, currents: AbstractCurrent):
+def profile_flows(model, r_static, currents: AbstractCurrent) -> tuple[np.ndarray, np.ndarray]:
     """Normal speed U (P, S) m/s and inclination (P, S) deg of each segment at full
     current (waves left out) for the stacked ``currents``, as ``predict_viv`` evaluates
     them for one current (one vmapped program)."""
@@ -240,13 +243,12 @@ def predict_viv_profiles(
         n = scale.size
     if n != p.size:
         raise ValueError(f"{n} profiles but {p.size} probabilities: give one per profile")
-    zeta = float(structural_damping_ratio)
-    if not (math.isfinite(zeta) and zeta >= 0):
-        raise ValueError(f"structural_damping_ratio = {zeta!r}: must be finite and >= 0")
+    zeta = _damping_ratio(structural_damping_ratio)
     speeds, incl = profile_flows(model, r_static, currents)
-    problem, coef, info = build_problem(
+    problem, coef, info = _damped_problem(
         model,
         r_static,
+        zeta,
         modes=modes,
         excitation=excitation,
         fatigue=fatigue,
@@ -255,7 +257,6 @@ def predict_viv_profiles(
         ca_iterations=ca_iterations,
         profile_speeds=speeds,
     )
-    coef = eqx.tree_at(lambda c: c.damping_ratio, coef, jnp.asarray(zeta))
     active = info.pop("active")
     res = _chunked_response(problem, coef, speeds, incl, active, chunk_profiles)
     live = res["amplitude"] > 0
@@ -275,14 +276,7 @@ def predict_viv_profiles(
         crit_arc = info["arc_joints"][j]
         crit_theta = info["theta"][q]
         combined = np.tensordot(p, dpy, axes=1)
-        jj, qq = np.unravel_index(int(np.argmax(combined)), combined.shape)
-        top = float(combined[jj, qq])
-        critical = dict(
-            arc_length=float(info["arc_joints"][jj]),
-            theta=float(info["theta"][qq]),
-            damage_per_year=top,
-            life=1.0 / (problem.dff * top) if top > 0 else math.inf,
-        )
+        critical = _critical(combined, info, problem.dff)
     speed = info.pop("speed")
     del speed  # the config's own current; the profiles' are ``speeds``
     info.pop("direction")  # cross-flow only
@@ -300,11 +294,6 @@ def predict_viv_profiles(
         critical_theta=crit_theta,
         damage_per_year=combined,
         critical=critical,
-        settings=dict(
-            structural_damping_ratio=zeta,
-            competition=competition,
-            cutoff=float(cutoff),
-            ca_iterations=problem.ca_iterations,
-        ),
+        settings=_settings(zeta, competition, cutoff, problem.ca_iterations),
         **info,
     )
