@@ -26,6 +26,9 @@ below imports from here:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import TypeVar
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -93,6 +96,9 @@ __all__ = [
 ]
 
 
+T = TypeVar("T")
+
+
 class RunBatch(eqx.Module):
     """Runs simulated together: stacked models and data (leading axis: runs)."""
 
@@ -101,7 +107,7 @@ class RunBatch(eqx.Module):
     settings: SolveSettings = eqx.field(static=True)
 
 
-def stack(trees: list) -> object:
+def stack(trees: Sequence[T]) -> T:
     """Stack a list of equal-structure pytrees along a new leading axis (runs)."""
     return jax.tree.map(lambda *xs: jnp.stack(xs), *trees)
 

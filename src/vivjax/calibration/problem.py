@@ -252,9 +252,7 @@ def _rigid_batch(config: CalibrationConfig, record: Record, runs, weights):
     return (RunBatch(models=stack(models), data=stack(datas), settings=settings), run_notes, count)
 
 
-def sensor_names(
-    n_sensors: int, n_gauges: int, n_targets: int = 0
-) -> tuple[list[str], list[str], list[str]]:
+def sensor_names(n_sensors: int, n_gauges: int, n_targets: int = 0) -> tuple[list[str], ...]:
     """Names of a flexible record's sensors: ``a1 .. an`` the accelerometers in the order
     of ``sensor_arc_length``, ``g1 .. gm`` the strain gauges in the order of
     ``gauge_arc_length``, ``t1 .. tk`` the tracking targets in the order of

@@ -182,10 +182,12 @@ def solve_dynamics(
     ``max_steps``). ``solver`` is a diffrax solver or its name (see :data:`SOLVERS`,
     :func:`resolve_solver`); implicit solvers (``kvaerno5``) use a PID controller too.
     ``constant_step`` (or ``rtol = 0``) with ``dt0`` gives a constant step ``dt0``.
-    ``verlet`` and ``imex`` always run at a constant step: ``dt0``, by default :func:`vivjax.solvers.verlet.stable_time_step` and
+    ``verlet`` and ``imex`` always run at a constant step: ``dt0``, by default
+    :func:`vivjax.solvers.verlet.stable_time_step` and
     :func:`vivjax.solvers.imex.default_time_step` (rtol and atol unused)."""
     term = rhs_term()
     method = resolve_solver(solver)
+    controller: diffrax.AbstractStepSizeController
     if isinstance(method, CONSTANT_STEP_TYPES):
         controller = diffrax.ConstantStepSize()
         if dt0 is None:

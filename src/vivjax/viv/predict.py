@@ -299,7 +299,11 @@ def build_problem(
     n_points = fatigue.n_points if fatigue is not None else 16
     section = pipe_section(od, wall, corrosion)
 
-    picked, share_list, phis, phi2s, node_shapes = [], [], [], [], []
+    picked: list[int] = []
+    share_list: list[float] = []
+    phis: list[np.ndarray] = []
+    phi2s: list[np.ndarray] = []
+    node_shapes: list[np.ndarray] = []
     in_band = np.zeros((speeds.shape[0], 0), dtype=bool)
     if modes is not None and len(modes.frequency):
         shapes = np.asarray(modes.shape)
@@ -344,12 +348,12 @@ def build_problem(
         arc = np.asarray(joint_arc_length(model))
         stress, curv = np.zeros((0, arc.size, n_points)), np.zeros((0, arc.size))
     nj = arc.size
-    freq0 = np.asarray(modes.frequency)[picked] if k_n else np.zeros(0)
+    freq0 = np.asarray(modes.frequency)[picked] if k_n and modes is not None else np.zeros(0)
     omega0 = 2 * np.pi * freq0
     phi = np.asarray(phis).reshape(k_n, -1) if k_n else np.zeros((0, d.size))
     phi2 = np.asarray(phi2s).reshape(k_n, -1) if k_n else np.zeros((0, d.size))
     m_rest = np.sum((mass + ca0 * added_unit) * phi2, axis=-1)
-    shapes = ModeShapes(
+    mode_shapes = ModeShapes(
         omega0=jnp.asarray(omega0),
         phi=jnp.asarray(phi),
         phi2=jnp.asarray(phi2),
@@ -359,7 +363,7 @@ def build_problem(
     thickness = fatigue.thickness if fatigue is not None and fatigue.thickness else wall
     problem = VIVProblem(
         segments=seg,
-        shapes=shapes,
+        shapes=mode_shapes,
         stress_unit=jnp.asarray(np.asarray(stress).reshape(k_n, nj, n_points)),
         curvature_unit=jnp.asarray(np.asarray(curv).reshape(k_n, nj)),
         curve=curve,
