@@ -66,12 +66,15 @@ def resolve_solver(solver: str | diffrax.AbstractSolver) -> diffrax.AbstractSolv
 
 def solver_name(solver: str | diffrax.AbstractSolver) -> str:
     """The name of a solver in :data:`SOLVERS` (for messages and the fixed-step loop): the
-    name itself, or the name of a solver object's class; the class name for a solver
-    object of another class."""
+    name itself, or the name of a solver object's class (or of the class it derives
+    from); the class name for a solver object of another class."""
     if isinstance(solver, str):
         return solver
     for name, cls in SOLVERS.items():
         if type(solver) is cls:
+            return name
+    for name, cls in SOLVERS.items():
+        if isinstance(solver, cls):
             return name
     return type(solver).__name__
 
