@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["N_FREQUENCIES", "padded_times", "spectral_peak", "window_samples"]
+__all__ = ["N_FREQUENCIES", "padded_times", "sample_index", "spectral_peak", "window_samples"]
 
 #: Frequencies of the band of the smooth dominant-frequency estimate.
 N_FREQUENCIES = 64
