@@ -48,6 +48,7 @@ Imports :mod:`vivjax.io` (records, config, build), :mod:`vivjax.model`,
 from __future__ import annotations
 
 import math
+from typing import Any, cast
 
 import equinox as eqx
 import jax
@@ -64,7 +65,7 @@ from vivjax.model import Model
 from vivjax.physics.dynamics import State, accelerations, apply_constraints, inline_parts
 from vivjax.physics.hydrodynamics import added_mass, lift_forces, morison_forces, segment_flow
 from vivjax.physics.lift import ModalResponseLift
-from vivjax.physics.motion import HarmonicMotion, TableMotion
+from vivjax.physics.motion import AbstractMotion, HarmonicMotion, TableMotion
 from vivjax.physics.structure import pressure_tension, wall_tension
 from vivjax.post.stresses import joint_bending
 from vivjax.solvers.modes import with_lift_modes
@@ -169,7 +170,10 @@ def _record_hydrodynamics(record: Record, hydrodynamics: dict | None) -> dict:
 
 
 def _moving_mass(info: ModelInfo) -> float:
-    return info.mass if info.mass is not None else info.mass_per_length * info.length
+    # a valid record gives mass or mass_per_length (the record check requires one)
+    if info.mass is not None:
+        return info.mass
+    return cast(float, info.mass_per_length) * info.length
 
 
 def _base_config(record: Record, hydrodynamics: dict) -> dict:
@@ -222,7 +226,8 @@ def run_flow(run: Run) -> tuple[np.ndarray, np.ndarray]:
     tow at one speed, the two columns of ``current_profile`` otherwise (depth below the
     mean surface, m; speed, m/s; piecewise linear in depth, constant beyond the ends)."""
     if run.current_profile is None:
-        return np.zeros(1), np.array([float(run.tow_speed)])
+        # a valid run gives tow_speed or current_profile (the record check requires one)
+        return np.zeros(1), np.array([float(cast(float, run.tow_speed))])
     profile = np.asarray(run.current_profile, dtype=np.float64)
     return profile[:, 0].copy(), profile[:, 1].copy()
 
@@ -260,7 +265,7 @@ def _flow_note(run: Run, at_segments: np.ndarray, diameter: float, nu: float) ->
     """``tow_speed`` (None for a profile), ``current_profile`` (for a profile),
     ``speed_max`` the largest |speed| at a segment midpoint and ``reynolds`` from it."""
     speed_max = float(np.max(np.abs(at_segments)))
-    note = {"tow_speed": run.tow_speed, "speed_max": speed_max}
+    note: dict[str, Any] = {"tow_speed": run.tow_speed, "speed_max": speed_max}
     if run.current_profile is not None:
         note["current_profile"] = np.asarray(run.current_profile)
     note["reynolds"] = speed_max * diameter / nu
@@ -312,7 +317,7 @@ def rigid_cylinder_model(
         )
     if motion not in ("harmonic", "table"):
         raise SetupError(f"motion = {motion!r}: allowed are 'harmonic' and 'table'")
-    dof = record.model.dof
+    dof = cast(str, record.model.dof)  # the record check requires dof of a rigid cylinder
     base, _ = build_model(config_from_dict(_base_config(record, hydrodynamics or {}), base_dir))
     fixed = jnp.asarray(_fixed_mask(dof))
     base = eqx.tree_at(lambda m: m.boundary.fixed, base, fixed)
@@ -331,7 +336,7 @@ def rigid_cylinder_model(
                 note.update(
                     amplitude=amplitude, period=period, phase=phase, motion_residual=residual
                 )
-                end = HarmonicMotion(
+                end: AbstractMotion = HarmonicMotion(
                     amplitude=jnp.asarray([0.0, amplitude, 0.0]),
                     period=jnp.asarray(period),
                     phase=jnp.zeros(3) + phase,
@@ -376,7 +381,7 @@ def hydrodynamic_force(model: Model, t, state: State) -> Float[Array, 3]:
     acc = accelerations(model, t, r, v, state.lift, inline=state.inline)[0]
     flow, extras = segment_flow(model, t, r, v, state.lift)
     seg_acc = 0.5 * (acc[1:] + acc[:-1])
-    inline_force = 0.0
+    inline_force: Array | float = 0.0
     if model.inline is not None:
         inline_force, extras = inline_parts(model, state.inline, flow, extras)
     force = morison_forces(model, flow, extras) + lift_forces(model, state.lift, flow)
@@ -420,7 +425,8 @@ _HORIZONTAL_DEPTH = 2.0  # m, depth of a horizontal riser's axis (no hydrostatic
 
 
 def _flexible_tension(info: ModelInfo) -> float:
-    return float(info.top_tension if info.top_tension is not None else info.pretension)
+    # the record check requires top_tension or pretension of a flexible riser
+    return float(cast(float, info.top_tension if info.top_tension is not None else info.pretension))
 
 
 def flexible_riser_model(
@@ -474,7 +480,12 @@ def flexible_riser_model(
         raise SetupError(f"segments = {segments}: a flexible riser needs at least 2")
     info = record.model
     length, diameter = info.length, info.diameter
-    m = info.mass_per_length if info.mass_per_length is not None else info.mass / length
+    # the record check requires mass or mass_per_length
+    m = (
+        info.mass_per_length
+        if info.mass_per_length is not None
+        else cast(float, info.mass) / length
+    )
     ea, ei = info.axial_stiffness, info.bending_stiffness
     t_top = _flexible_tension(info)
     rho = record.water_density

@@ -61,6 +61,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import cast
 
 import equinox as eqx
 import jax
@@ -408,16 +409,16 @@ def _current_checks(run: dict, where: str, add) -> None:
             f"{where}: {given} current.profile given; give exactly one (a tow speed in m/s "
             "or a current profile)"
         )
-    given = [k for k in ("surface_speed", "zero_depth", "depths", "speeds") if cur[k] is not None]
+    present = [k for k in ("surface_speed", "zero_depth", "depths", "speeds") if cur[k] is not None]
     if profile is None:
-        for k in given:
+        for k in present:
             add(f"{where}.current.{k} = {cur[k]!r}: needs current.profile")
         return
     needs = _CURRENT_NEEDS[profile]
     for k in needs:
         if cur[k] is None:
             add(f"{where}.current.{k}: required when profile = {profile!r}")
-    for k in given:
+    for k in present:
         if k not in needs:
             add(f"{where}.current.{k} = {cur[k]!r}: not used by profile = {profile!r}")
     if profile == "table" and cur["depths"] is not None and cur["speeds"] is not None:
@@ -484,7 +485,7 @@ def load_synth_config(path: str | os.PathLike) -> tuple[dict, Path]:
             problems += err.problems
     if problems:
         raise CalibrationConfigError(problems, str(path))
-    return table, path.parent
+    return cast(dict, table), path.parent  # without problems, [synth] is a table
 
 
 def _overrides(seed, noise) -> list[str]:

@@ -71,7 +71,7 @@ from vivjax.physics.motion import HarmonicMotion, NoMotion, TableMotion
 from vivjax.physics.seabed import slope_normal, soil_stiffness_bound
 from vivjax.physics.structure import joint_stiffness
 from vivjax.physics.vessel import VesselMotion, load_raos
-from vivjax.physics.waves import NoWaves, make_waves
+from vivjax.physics.waves import AbstractWaves, NoWaves, make_waves
 
 
 @dataclass(frozen=True)
@@ -557,7 +557,7 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
 
     w = env_c["waves"]
     if w["theory"] == "none":
-        waves = NoWaves()
+        waves: AbstractWaves = NoWaves()
     else:
         try:
             if w["theory"] in IRREGULAR_SPECTRA:

@@ -49,7 +49,7 @@ import uuid
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import h5py
 import numpy as np
@@ -178,7 +178,7 @@ class RecordError(UserError, ValueError):
     per line, after a header line naming the source.
     """
 
-    def __init__(self, source: object, problems: Iterable[str]):
+    def __init__(self, source: object, problems: Iterable[str]) -> None:
         self.source = str(source)
         self.problems = tuple(problems)
         count = len(self.problems)
@@ -627,10 +627,10 @@ def _check_model(model: _Group, kind: str | None, add: _Add):
     require("diameter")
     require("length")
     require("mass", "mass_per_length", why="the moving mass in kg or the mass per length in kg/m")
-    dof = values.get("dof")
+    dof: str | None = values.get("dof")
     if kind == _RIGID:
         require("dof", why="one of " + ", ".join(map(repr, _DOFS)))
-        for name in _DOF_REQUIRED.get(dof, ()):
+        for name in () if dof is None else _DOF_REQUIRED.get(dof, ()):
             require(name, why=f"dof {dof!r} moves in that direction")
     elif kind == _FLEX:
         require("bending_stiffness")
@@ -793,7 +793,7 @@ def _check_run(path: str, run: _Group, kind, dof, counts, have: dict, add: _Add)
             continue
         per_sensor = bool(per)
         n_sensors = counts.get(per)
-        what = {"sensor": "n_sensors", "gauge": "n_gauges", "target": "n_targets"}.get(per)
+        count = {"sensor": "n_sensors", "gauge": "n_gauges", "target": "n_targets"}.get(per)
         if name == "forced_motion_cf" and dof is not None and dof != "forced_cf":
             add(sub, f"imposed motion in a record with dof {dof!r} (only 'forced_cf' has one)")
             continue
@@ -804,7 +804,7 @@ def _check_run(path: str, run: _Group, kind, dof, counts, have: dict, add: _Add)
         if per_sensor:
             ok = len(shape) == 2 and nt in (None, shape[0]) and n_sensors in (None, shape[1])
             if not ok:
-                expected = f"(nt, {what})"
+                expected = f"(nt, {count})"
                 if nt is not None and n_sensors is not None:
                     expected += f" = {(nt, n_sensors)}"
                 add(sub, f"expected shape {expected}, got {shape}")
@@ -910,8 +910,12 @@ def _load_and_check(path: Path) -> tuple[_Group | None, list[str]]:
 
 
 def _record_from_tree(root: _Group) -> Record:
-    """Build a Record from a tree that passed :func:`_check_tree`."""
-    model = root.members["model"]
+    """Build a Record from a tree that passed :func:`_check_tree`.
+
+    The check has established the layout (groups, datasets of real numbers, the required
+    attributes as text and numbers), so the casts below only tell the type checker so.
+    """
+    model = cast(_Group, root.members["model"])
     values: dict[str, Any] = {}
     for name, key in MODEL_ATTRS.items():
         if name in model.attrs:
@@ -919,29 +923,31 @@ def _record_from_tree(root: _Group) -> Record:
             values[name] = _text(raw) if key.kind == "str" else _number(raw)
     for name in _MODEL_DATASETS:
         if name in model.members:
-            values[name] = model.members[name].data
-    env = root.members["environment"]
+            values[name] = cast(_Dataset, model.members[name]).data
+    env = cast(_Group, root.members["environment"])
     runs = []
-    for name, group in root.members["runs"].members.items():
-        arrays = {key: ds.data for key, ds in group.members.items()}
+    for name, member in cast(_Group, root.members["runs"]).members.items():
+        group = cast(_Group, member)
+        datasets = cast(dict[str, _Dataset], group.members)
+        arrays: dict[str, Any] = {key: ds.data for key, ds in datasets.items()}
         speed = _number(group.attrs["tow_speed"]) if "tow_speed" in group.attrs else None
         window = group.attrs.get("window")
-        noise = {
+        flat = {
             key: np.asarray(ds.attrs["noise_std"], dtype=np.float64).reshape(-1)
-            for key, ds in group.members.items()
+            for key, ds in datasets.items()
             if "noise_std" in ds.attrs
         }
-        noise = {k: float(v[0]) if v.size == 1 else v for k, v in noise.items()}
+        noise = {k: float(v[0]) if v.size == 1 else v for k, v in flat.items()}
         runs.append(
             Run(name=name, tow_speed=speed, window=window, noise_std=noise or None, **arrays)
         )
     return Record(
-        kind=_text(root.attrs["kind"]),
-        facility=_text(root.attrs["facility"]),
-        description=_text(root.attrs["description"]),
+        kind=cast(str, _text(root.attrs["kind"])),
+        facility=cast(str, _text(root.attrs["facility"])),
+        description=cast(str, _text(root.attrs["description"])),
         model=ModelInfo(**values),
-        water_density=_number(env.attrs["water_density"]),
-        kinematic_viscosity=_number(env.attrs["kinematic_viscosity"]),
+        water_density=cast(float, _number(env.attrs["water_density"])),
+        kinematic_viscosity=cast(float, _number(env.attrs["kinematic_viscosity"])),
         runs=tuple(runs),
     )
 
@@ -980,23 +986,24 @@ def _tree_from_record(record: Record) -> tuple[_Group, list[str]]:
         if run.name in runs:
             problems.append(f"/runs/{run.name}: two runs share the name {run.name!r}")
             continue
-        members = {"time": _array_dataset(run.time, "s", "time")}
+        datasets = {"time": _array_dataset(run.time, "s", "time")}
         if run.current_profile is not None:
-            members["current_profile"] = _array_dataset(
+            datasets["current_profile"] = _array_dataset(
                 run.current_profile, _PROFILE_UNITS, "current_profile"
             )
         for name, data in run.measured.items():
-            members[name] = _array_dataset(data, _MEASURED[name][0], name)
+            datasets[name] = _array_dataset(data, _MEASURED[name][0], name)
         for name, value in (run.noise_std or {}).items():
-            if name not in members or name not in _MEASURED:
+            if name not in datasets or name not in _MEASURED:
                 problems.append(
                     f"/runs/{run.name}: noise_std of {name!r}, which the run does not measure"
                 )
                 continue
-            members[name].attrs["noise_std"] = np.asarray(value, dtype=np.float64)
-        attrs = {} if run.tow_speed is None else {"tow_speed": run.tow_speed}
+            datasets[name].attrs["noise_std"] = np.asarray(value, dtype=np.float64)
+        attrs: dict[str, Any] = {} if run.tow_speed is None else {"tow_speed": run.tow_speed}
         if run.window is not None:
             attrs["window"] = np.asarray(run.window, dtype=np.float64)
+        members: dict[str, _Group | _Dataset | str] = dict(datasets)
         runs[run.name] = _Group(attrs, members)
     root = _Group(
         root_attrs,
@@ -1017,6 +1024,7 @@ def _write_group(h5: h5py.Group, group: _Group) -> None:
             # Track creation order so runs come back in the order they were written.
             _write_group(h5.create_group(name, track_order=True), obj)
         else:
+            obj = cast(_Dataset, obj)  # the trees written hold groups and datasets only
             ds = h5.create_dataset(name, data=obj.data)
             for key, value in obj.attrs.items():
                 ds.attrs[key] = value
@@ -1055,7 +1063,7 @@ def read_record(path: str | os.PathLike) -> Record:
     if not path.exists():
         raise FileNotFoundError(f"no record file {path}")
     root, problems = _load_and_check(path)
-    if problems:
+    if problems or root is None:  # no tree comes without a problem saying why
         raise RecordError(path, problems)
     return _record_from_tree(root)
 

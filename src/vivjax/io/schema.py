@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -66,7 +67,7 @@ CONFIG_SUFFIXES = {".toml": "toml", ".yml": "yaml", ".yaml": "yaml"}
 class ConfigError(UserError, ValueError):
     """One or more problems of a config; ``problems`` holds one line each."""
 
-    def __init__(self, problems: str | list[str], source: str | None = None):
+    def __init__(self, problems: str | list[str], source: str | None = None) -> None:
         self.problems = [problems] if isinstance(problems, str) else list(problems)
         self.source = source
         super().__init__("\n".join(self.problems))
@@ -507,7 +508,7 @@ def validate(
 class _BoundedLoader(yaml.SafeLoader):
     """A safe YAML loader that refuses documents whose aliases expand past a node budget."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: Any) -> None:
         super().__init__(stream)
         self._sizes: dict[int, int] = {}
         self._nodes = 0
@@ -565,7 +566,7 @@ def config_format(path: str | Path) -> str | None:
     return CONFIG_SUFFIXES.get(Path(path).suffix.lower())
 
 
-def read_config_file(path: str | Path, kind: str = "config") -> tuple[Any, str, str]:
+def read_config_file(path: str | os.PathLike, kind: str = "config") -> tuple[Any, str, str]:
     """Read a TOML or YAML file: (raw data, text, format).
 
     **Raises:** :class:`ConfigError` for a missing file, a folder, another suffix, a file

@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TypeVar, cast
 
 import diffrax
 import equinox as eqx
@@ -38,9 +40,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from vivjax._precision import require_x64
-from vivjax.io.build import build_model, initial_positions
-from vivjax.io.config import ConfigError, config_from_dict
-from vivjax.model import with_switches
+from vivjax.io.build import SimulationSettings, build_model, initial_positions
+from vivjax.io.config import Config, ConfigError, config_from_dict
+from vivjax.model import Model, with_switches
 from vivjax.physics.dynamics import State
 from vivjax.physics.structure import joint_arc_length
 from vivjax.progress import progress_bar
@@ -56,6 +58,8 @@ from vivjax.solvers.statics import StaticsError, solve_statics
 from vivjax.solvers.verlet import stable_time_step
 from vivjax.sweep.config import Sweep, apply_values
 from vivjax.sweep.responses import case_responses
+
+_Tree = TypeVar("_Tree")
 
 
 @dataclass(frozen=True)
@@ -95,7 +99,8 @@ def _difference(a, b) -> str:
     """Where two case models differ in structure or array shapes, in words."""
     la, ta = jax.tree_util.tree_flatten_with_path(a)
     lb, tb = jax.tree_util.tree_flatten_with_path(b)
-    if ta != tb:
+    # cast: mypy cannot resolve jaxlib's PyTreeDef (no stub), which compares by structure
+    if cast(object, ta) != tb:
         return "the model's static structure (segment count, end conditions or model kinds)"
     for (path, x), (_, y) in zip(la, lb, strict=True):
         if np.shape(x) != np.shape(y):
@@ -106,7 +111,7 @@ def _difference(a, b) -> str:
     return "the model's static structure"
 
 
-def build_case(sweep: Sweep, c: int):
+def build_case(sweep: Sweep, c: int) -> tuple[Config, Model, SimulationSettings]:
     """(config, model, settings) of flat case ``c``; a build error names the case."""
     cfg = sweep.case_config(c)
     try:
@@ -252,7 +257,8 @@ def _fixed_step_window(model, y0: State, plan: Plan) -> State:
     ``integrate_fixed_step(model, y0, 0, dt, first - 1 + count, per_output)[first - 1:]``
     without storing the transient's."""
     term, method = rhs_term(), FIXED_STEP_SOLVERS[plan.solver]()
-    t0, dt, k = jnp.asarray(0.0), jnp.asarray(plan.dt), plan.per_output
+    # cast: only a fixed-step plan, which has per_output, comes here (see _dynamics)
+    t0, dt, k = jnp.asarray(0.0), jnp.asarray(plan.dt), cast(int, plan.per_output)
 
     def one_step(carry, i):
         y, rates = carry
@@ -295,7 +301,7 @@ def _dynamics(model, y0: State, plan: Plan):
             constant_step=plan.dt is not None,
             throw=False,
         )
-        ys = sol.ys
+        ys = cast(State, sol.ys)  # saved at ts, so never None
         ok = (sol.result == diffrax.RESULTS.successful) & jnp.all(jnp.isfinite(ys.position))
     return ts, ys, ok
 
@@ -309,7 +315,7 @@ def _chunk_function(models, y0s, plan: Plan):
     return eqx.filter_vmap(one)(models, y0s)
 
 
-def stack(trees):
+def stack(trees: Sequence[_Tree]) -> _Tree:
     """One batched pytree from pytrees of one structure (array leaves stacked on axis 0)."""
     arrays = [eqx.filter(t, eqx.is_array) for t in trees]
     static = eqx.partition(trees[0], eqx.is_array)[1]

@@ -31,6 +31,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -212,8 +213,7 @@ SWEEP_SCHEMA: dict = {
 }
 
 #: the most cases of one sweep: each case's config and model are built and kept before the
-#: first chunk runs (measured at 100 segments: about 70 kB and 0.1 s per case on a loaded
-#: 2-core machine, so 20 000 cases take 1.4 GB and half an hour before the first chunk)
+#: first chunk runs (about 70 kB per case at 100 segments, so 20 000 cases take 1.4 GB)
 MAX_CASES = 20_000
 
 #: arrays of (cases, outputs, nodes, 3) float64 a chunk holds at once: the positions and
@@ -495,6 +495,7 @@ def _resolve(p: dict, where: str, base_data: dict, add):
     """(path, Key, base value) of a parameter's key, or None after ``add``-ing why not."""
     key, index = p["key"], p["index"]
     parts = key.split(".")
+    data: Any  # the base config at path: a table, an array of tables, a value or None
     node, data, path = MODEL_SCHEMA, base_data, []
     for n, part in enumerate(parts):
         above = ".".join(parts[:n])
@@ -826,8 +827,9 @@ def check_chunk_memory(sweep: Sweep, memory: int | None = None) -> None:
 
 def _check_cases(sweep: Sweep, shown: int = 3) -> None:
     """Every case against the model schema's rules (for example inner < outer diameter)."""
-    problems, bad = [], 0
-    seen_lines = set()
+    problems: list[str] = []
+    bad = 0
+    seen_lines: set[str] = set()
     for c in range(sweep.n_cases):
         try:
             validate_config(sweep.case_raw(c))

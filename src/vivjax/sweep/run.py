@@ -12,6 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from vivjax._precision import require_x64
 from vivjax.interrupts import StopRequest
@@ -26,6 +27,9 @@ from vivjax.sweep.chunks import (  # noqa: F401  (Plan, make_plan, run_chunk: pu
     run_chunk,
 )
 from vivjax.sweep.config import Sweep, check_chunk_memory
+
+if TYPE_CHECKING:
+    from vivjax.io.config import Config
 
 
 class SweepInterrupted(RuntimeError):
@@ -162,7 +166,7 @@ def case_result_path(folder: str | Path, c: int) -> Path:
     return Path(folder) / f"case_{c:04d}.h5"
 
 
-def case_config(sweep: Sweep, c: int):
+def case_config(sweep: Sweep, c: int) -> Config:
     """Case ``c``'s model config with its TOML text (which its result file stores)."""
     from vivjax.io.config import config_from_dict, dict_to_toml
 
