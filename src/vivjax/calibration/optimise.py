@@ -585,7 +585,7 @@ def _fit_least_squares(
             break
         if result != optx.RESULTS.successful:
             failed = True
-            why = optx.RESULTS[result]
+            why = optx.RESULTS[result]  # type: ignore[type-arg,valid-type]  # an Enumeration lookup by value, which mypy reads as a generic
             message = f"the Levenberg-Marquardt step at iteration {done} failed: {why}"
             break
         theta, state = new_theta, new_state

@@ -82,7 +82,7 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
         f"vivjax calibrate: fitted to {', '.join(p.name for p in problem.config.records)} "
         f"(terms {', '.join(problem.config.terms)})"
     )
-    out = {}
+    out: dict[str, CoefficientTable] = {}
     for spec in problem.parameters.table_specs:
         if spec.reynolds is None:
             out[spec.key] = CoefficientTable(
@@ -90,6 +90,7 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
             )
         else:
             table = problem.parameters.coefficient(spec, np.asarray(values[spec.key]), source)
+            assert isinstance(table, CoefficientTable)  # spec.reynolds is set
             out[_group(spec.key)] = table
     return out
 

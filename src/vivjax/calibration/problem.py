@@ -214,6 +214,7 @@ def build_problem(config: CalibrationConfig) -> CalibrationProblem:
         raise CalibrationConfigError(problems, "the records")
     if not batches:
         raise CalibrationConfigError(["calibration.runs: no runs selected"], "the records")
+    assert base_hydro is not None  # set with the first batch
     return CalibrationProblem(
         config,
         parameters,

@@ -86,7 +86,9 @@ def solve_states(model: Model, y0: State, t0, ts, settings: SolveSettings) -> St
     """States at ``ts`` from ``y0`` at ``t0`` (a solve; with ``settings.detach_warmup`` the
     span ``[t0, ts[0]]`` is a separate solve whose end state carries no gradient). A solve
     that fails (step budget, step size) gives non-finite states from there on."""
-    return _solutions(model, y0, t0, ts, settings)[-1].ys
+    ys = _solutions(model, y0, t0, ts, settings)[-1].ys
+    assert ys is not None  # every solve saves at ts
+    return ys
 
 
 def solve_status(

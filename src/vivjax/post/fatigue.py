@@ -120,8 +120,9 @@ class SNCurve:
     @property
     def switch_stress(self) -> float:
         """Stress range (Pa) at the slope change, 10^((log a1 - log N_switch) / m1) MPa."""
-        if not self.two_slope:
+        if self.m2 is None:
             return 0.0
+        assert self.n_switch is not None, self.name
         return PA_PER_MPA * 10.0 ** ((self.log_a1 - np.log10(self.n_switch)) / self.m1)
 
     def thickness_factor(self, thickness=None) -> float | np.ndarray:
@@ -137,7 +138,8 @@ class SNCurve:
         with np.errstate(divide="ignore"):
             log_s = np.log10(s_mpa)
             log_n = self.log_a1 - self.m1 * log_s
-            if self.two_slope:
+            if self.m2 is not None:
+                assert self.log_a2 is not None and self.n_switch is not None, self.name
                 log_n = np.where(
                     log_n <= np.log10(self.n_switch), log_n, self.log_a2 - self.m2 * log_s
                 )
@@ -254,7 +256,8 @@ def combined_damage_rate(cases) -> np.ndarray:
     probs = np.array([float(p) for _, p in cases])
     if np.any(probs < 0) or np.any(probs > 1) or probs.sum() > 1.0 + 1e-9:
         raise ValueError(f"probabilities {probs.tolist()}: need each in [0, 1], sum <= 1")
-    return sum(p * np.asarray(d, dtype=float) for (d, _), p in zip(cases, probs, strict=True))
+    total = sum(p * np.asarray(d, dtype=float) for (d, _), p in zip(cases, probs, strict=True))
+    return np.asarray(total, dtype=float)
 
 
 def combined_life(cases, dff: float = 1.0) -> np.ndarray:
