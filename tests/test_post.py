@@ -10,7 +10,8 @@ import pytest
 
 from vivjax.cli import main
 from vivjax.physics.structure import curvature_binormal, joint_stiffness
-from vivjax.post.command import ENVELOPES, _hot_spot_bending
+from vivjax.post.command import ENVELOPES
+from vivjax.post.hot_spots import hot_spot_bending
 from vivjax.post.fatigue_config import fatigue_markdown
 from vivjax.post.stresses import lame_stresses, pipe_section
 
@@ -266,7 +267,7 @@ def test_clamped_end_hot_spots_are_the_model_joints(both_ends):
     _, model, _ = model_from(text)
     r0 = np.asarray(straight(text))
     r = r0 + 0.02 * np.random.default_rng(0).standard_normal(r0.shape)
-    moment, arc, _ = _hot_spot_bending(model, r[None], r0)
+    moment, arc, _ = hot_spot_bending(model, r[None], r0)
     kb = np.linalg.norm(np.asarray(curvature_binormal(model, jnp.asarray(r))), axis=-1)
     n_joints = 9 if both_ends else 8  # 7 interior joints and the clamps
     assert moment.shape == (1, n_joints, 2)

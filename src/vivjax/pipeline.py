@@ -11,7 +11,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import jax.numpy as jnp
 import numpy as np
 
@@ -19,6 +18,7 @@ from vivjax._precision import require_x64
 from vivjax.io.build import build_model, initial_positions, input_files
 from vivjax.io.config import Config
 from vivjax.io.files import file_digests
+from vivjax.io.results import read_result
 from vivjax.io.results_file import ResultWriter, write_static_file
 from vivjax.physics.dynamics import State
 from vivjax.physics.structure import joint_arc_length
@@ -79,7 +79,7 @@ def statics_summary(out: StaticsOutcome) -> str:
 
 
 def write_statics(config: Config, path, out: StaticsOutcome, modes: Modes | None = None):
-    write_static_file(path, config.text, out.arc, out.results, modes)
+    write_static_file(path, config.text, out.arc, out.results, modes, config_format=config.format)
 
 
 def run_modes(config: Config, count: int) -> tuple[StaticsOutcome, Modes]:
@@ -196,7 +196,13 @@ def run_dynamics(
     n_total = int(round(st.duration / st.output_interval))
     if not resume:
         writer = ResultWriter(
-            path, config.text, out.arc, out.results, inputs=inputs, total_outputs=n_total
+            path,
+            config.text,
+            out.arc,
+            out.results,
+            inputs=inputs,
+            total_outputs=n_total,
+            config_format=config.format,
         )
     count = {"steps": steps0, "outputs": done}
     background = _ChunkWriter()
@@ -268,12 +274,12 @@ def run_dynamics(
 
 def dynamics_summary(path, note: str = "") -> str:
     """The summary of a whole dynamic result file (also after a resumed run)."""
-    with h5py.File(path, "r") as f:
-        t = f["time"][...]
-        top = np.linalg.norm(f["reactions/top"][...], axis=-1).max()
-        stress = f["segments/max_tensile_stress"][...].max()
-        moment = f["joints/bending_moment"][...].max(initial=0.0)  # no joint: one segment
-        steps = int(f["checkpoint"].attrs.get("solver_steps", 0)) if "checkpoint" in f else 0
+    r = read_result(path, ("reaction_top", "max_tensile_stress", "bending_moment"), check=False)
+    t, q = r.time, r.dynamic
+    top = np.linalg.norm(q.reaction_top, axis=-1).max()
+    stress = q.max_tensile_stress.max()
+    moment = q.bending_moment.max(initial=0.0)  # no joint: one segment
+    steps = r.checkpoint.solver_steps if r.checkpoint is not None else 0
     return (
         f"dynamics: {t[-1]:g} s simulated{note}, {t.size} outputs, {steps} solver steps\n"
         f"max top reaction {top:.6g} N, max tensile stress {stress / 1e6:.4g} MPa, "

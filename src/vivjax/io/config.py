@@ -919,13 +919,14 @@ def config_warnings(cfg: dict) -> list[str]:
 
 @dataclass(frozen=True)
 class Config:
-    """A validated config: the nested dict with defaults filled in, its source text and the
-    folder relative paths are resolved against."""
+    """A validated config: the nested dict with defaults filled in, its source text, the
+    folder relative paths are resolved against and the text's format ("toml" or "yaml")."""
 
     data: dict
     text: str
     base_dir: Path
     source: str = "<config>"
+    format: str = "toml"
 
 
 def validate_config(raw, source: str = "the config") -> dict:
@@ -939,7 +940,7 @@ def validate_config(raw, source: str = "the config") -> dict:
 def parse_config(text: str, fmt: str = "toml", base_dir: Path | str = ".") -> Config:
     """Parse and validate config text (``fmt`` "toml" or "yaml")."""
     data = validate_config(parse_text(text, fmt))
-    return Config(data=data, text=text, base_dir=Path(base_dir))
+    return Config(data=data, text=text, base_dir=Path(base_dir), format=fmt)
 
 
 def config_from_dict(raw: dict, base_dir: Path | str = ".", text: str | None = None) -> Config:
@@ -952,9 +953,9 @@ def config_from_dict(raw: dict, base_dir: Path | str = ".", text: str | None = N
 
 def load_config(path: str | Path) -> Config:
     """Read and validate a TOML (``.toml``) or YAML (``.yml``, ``.yaml``) config file."""
-    raw, text, _ = read_config_file(path)
+    raw, text, fmt = read_config_file(path)
     data = validate_config(raw, str(path))
-    return Config(data=data, text=text, base_dir=Path(path).parent, source=str(path))
+    return Config(data=data, text=text, base_dir=Path(path).parent, source=str(path), format=fmt)
 
 
 def default_config_path() -> Path:

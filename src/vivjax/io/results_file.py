@@ -1,13 +1,18 @@
 """HDF5 result files: the public layout, CF-style attributes and atomic writes.
 
 Layout (docs/results.md): root attributes ``vivjax_version``, ``config``,
-``created``; ``/time``; groups ``/nodes``, ``/segments``, ``/joints``, ``/reactions`` with a
-time axis; the same groups under ``/static`` without it; ``/modes``. Every dataset has
-``units`` and ``long_name`` attributes, and its axes are HDF5 dimension scales (``time``,
-``nodes/arc_length``, ``segments/arc_length``, ``joints/arc_length``, ``component``), so
-xarray opens each group with the h5netcdf engine with named dimensions.
+``config_format`` ("toml" or "yaml"), ``created``; ``/time``; groups ``/nodes``,
+``/segments``, ``/joints``, ``/reactions`` with a time axis; the same groups under
+``/static`` without it; ``/modes``. Every dataset has ``units`` and ``long_name``
+attributes, and its axes are HDF5 dimension scales (``time``, ``nodes/arc_length``,
+``segments/arc_length``, ``joints/arc_length``, ``component``), so xarray opens each
+group with the h5netcdf engine with named dimensions.
 
-Files are written to ``NAME.partial`` next to the target and renamed into place when
+The paths of the layout are known here (:data:`QUANTITIES`, :func:`dataset_path`); the
+reader is :func:`vivjax.io.results.read_result`.
+
+A statics file is written through :func:`vivjax.io.files.durable_write`; a dynamic run's
+file is laid out as ``NAME.partial`` next to the target and renamed into place when
 complete (``os.replace`` is atomic on POSIX), so an interrupted run never leaves a
 truncated file under the final name. A dynamic run keeps its completed chunks in the
 folder ``NAME.partial.d`` as it goes, one checksummed file each, and writes the HDF5 file
@@ -31,6 +36,7 @@ import numpy as np
 from vivjax._version import __version__
 from vivjax.errors import RunError, UserError
 from vivjax.io.files import (
+    atomic_write,
     durable_write,
     fault_point,
     fsync_path,
@@ -60,8 +66,46 @@ QUANTITIES = {
 }
 
 
+#: formats of the config text a result file stores (root attribute ``config_format``)
+CONFIG_FORMATS = ("toml", "yaml")
+
+
 def _name(key):
     return {"reaction_bottom": "bottom", "reaction_top": "top"}.get(key, key)
+
+
+def dataset_path(key: str, static: bool = False) -> str:
+    """The HDF5 path of quantity ``key`` (:data:`QUANTITIES`), under ``/static`` with
+    ``static``: ``dataset_path("reaction_top")`` is ``"reactions/top"``."""
+    path = f"{QUANTITIES[key][0]}/{_name(key)}"
+    return f"static/{path}" if static else path
+
+
+def put_dataset(g, name, data, units, long_name, dims=(), dtype=np.float64):
+    """Create dataset ``name`` in ``g`` (``data`` as ``dtype``; None keeps its own) with its
+    ``units`` and ``long_name`` and the dimension scales ``dims`` attached (None: none on
+    that axis)."""
+    data = np.asarray(data) if dtype is None else np.asarray(data, dtype=dtype)
+    ds = g.create_dataset(name, data=data)
+    ds.attrs["units"] = units
+    ds.attrs["long_name"] = long_name
+    for i, scale in enumerate(dims):
+        if scale is not None:
+            ds.dims[i].attach_scale(scale)
+    return ds
+
+
+def put_scale(g, name, data, units, long_name, dtype=np.float64):
+    """:func:`put_dataset` made an HDF5 dimension scale of its own name."""
+    ds = put_dataset(g, name, data, units, long_name, dtype=dtype)
+    ds.make_scale(name)
+    return ds
+
+
+def check_config_format(fmt: str) -> str:
+    if fmt not in CONFIG_FORMATS:
+        raise ValueError(f"config_format = {fmt!r}: expected one of {', '.join(CONFIG_FORMATS)}")
+    return fmt
 
 
 def _scale(ds, name, units, long_name):
@@ -193,14 +237,16 @@ def _create(root, key, data, scales, time=None, total=None):
     return ds
 
 
-def _root_attrs(f, config_text):
+def _root_attrs(f, config_text, config_format="toml"):
     f.attrs["vivjax_version"] = __version__
     f.attrs["config"] = config_text
+    f.attrs["config_format"] = check_config_format(config_format)
     f.attrs["created"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
-def _partial(path):
-    """The temporary name a file is written under; creates the folder if needed."""
+def partial_file(path) -> Path:
+    """``NAME.partial``: the name a run's (or a sweep's) file is assembled under before it is
+    renamed into place; creates the folder if needed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     return path.with_name(path.name + ".partial")
@@ -234,15 +280,35 @@ def write_modes_group(f, modes):
         sh.dims[1].attach_scale(f["static/nodes/arc_length"])
 
 
-def write_static_file(path, config_text, arc, static, modes=None):
-    """Write a statics (and optionally modes) result file atomically."""
-    tmp = _partial(path)
-    with h5py.File(tmp, "w") as f:
-        _root_attrs(f, config_text)
-        write_static_group(f, static, arc)
-        if modes is not None:
-            write_modes_group(f, modes)
-    os.replace(tmp, path)
+def write_static_file(path, config_text, arc, static, modes=None, *, config_format="toml"):
+    """Write a statics (and optionally modes) result file atomically
+    (:func:`vivjax.io.files.durable_write`); ``config_format``: that of ``config_text``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def write(tmp):
+        with h5py.File(tmp, "w") as f:
+            _root_attrs(f, config_text, config_format)
+            write_static_group(f, static, arc)
+            if modes is not None:
+                write_modes_group(f, modes)
+
+    durable_write(path, write)
+
+
+def write_result_attributes(path, **attrs) -> None:
+    """Set root attributes of a complete result file (for example ``config_dir``): the file
+    is copied, changed and renamed into place (:func:`vivjax.io.files.atomic_write`)."""
+    import shutil
+
+    path = Path(path)
+
+    def write(tmp):
+        shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "r+") as f:
+            f.attrs.update(attrs)
+
+    atomic_write(path, write)
 
 
 class ResumeError(UserError, RuntimeError):
@@ -269,11 +335,13 @@ def partial_folder(path) -> Path:
     return path.with_name(path.name + ".partial.d")
 
 
-def _chunk_name(index: int) -> str:
+def chunk_name(index: int) -> str:
+    """The file of chunk ``index`` in a partial folder (runs and sweeps)."""
     return f"chunk_{index:06d}.npz"
 
 
-def _text_digest(text: str) -> str:
+def text_digest(text: str) -> str:
+    """SHA-256 (hex) of a text (a config's, in a partial folder's header)."""
     return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -393,10 +461,11 @@ class ResultWriter:
         *,
         inputs=None,
         total_outputs=None,
+        config_format="toml",
         _resume=False,
     ):
         self.path = Path(path)
-        self.tmp = _partial(self.path)
+        self.tmp = partial_file(self.path)
         self.partial = partial_folder(self.path)
         self.outputs = 0
         self.chunks = 0
@@ -411,10 +480,11 @@ class ResultWriter:
             return
         self.header = {
             "format": _FORMAT,
-            "config_sha256": _text_digest(config_text),
+            "config_sha256": text_digest(config_text),
             "inputs": inputs or {},
             "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
             "total_outputs": total_outputs,
+            "config_format": check_config_format(config_format),
         }
         self.config_text, self.arc, self.static = config_text, arc, static
 
@@ -445,7 +515,7 @@ class ResultWriter:
         """
         folder = partial_folder(path)
         header = read_header(folder, _HEADER, _FORMAT)
-        if header.get("config_sha256") != _text_digest(config_text):
+        if header.get("config_sha256") != text_digest(config_text):
             raise ResumeError(f"{folder} was written from a different config; not resuming")
         changed = changed_input(header.get("inputs", {}), inputs)
         if changed is not None:
@@ -471,10 +541,10 @@ class ResultWriter:
         Returns the checkpoint of the last chunk kept (None: start from the statics)."""
         verified, kept, ck, end = [], 0, None, 0
         while True:
-            arrays = load_arrays(self.partial / _chunk_name(len(verified)))
+            arrays = load_arrays(self.partial / chunk_name(len(verified)))
             if arrays is None or "time" not in arrays or int(arrays.get("first", -1)) != end:
                 break
-            verified.append(_chunk_name(len(verified)))
+            verified.append(chunk_name(len(verified)))
             end = _end_of(arrays)
             if "state_position" in arrays:
                 kept, ck = len(verified), _checkpoint_of(arrays)
@@ -494,7 +564,7 @@ class ResultWriter:
         time = np.asarray(time, dtype=np.float64)
         with _write_errors(
             lambda reason: (
-                f"writing {self.partial / _chunk_name(self.chunks)} failed at t = "
+                f"writing {self.partial / chunk_name(self.chunks)} failed at t = "
                 f"{float(time[-1]):g} s ({reason}); the disk may be full. The completed "
                 f"chunks are kept in {self.partial}: free some space and run the same "
                 "command with --resume"
@@ -517,7 +587,7 @@ class ResultWriter:
                 arrays["state_inline"] = np.asarray(inline, dtype=np.float64)
             arrays["state_time"] = np.float64(time[-1])
             arrays["state_attrs"] = np.asarray(json.dumps(attrs or {}, sort_keys=True))
-        save_arrays(self.partial / _chunk_name(self.chunks), arrays, fault="run.chunk")
+        save_arrays(self.partial / chunk_name(self.chunks), arrays, fault="run.chunk")
         fault_point("run.chunk.renamed")
         size = sum(np.asarray(a).nbytes for a in arrays.values())
         if self._kept_bytes + size <= _KEEP_BYTES:
@@ -553,7 +623,7 @@ class ResultWriter:
     def _layout(self, f):
         """Root attributes, axes, statics and (with ``total_outputs``) the time series'
         space."""
-        _root_attrs(f, self.config_text)
+        _root_attrs(f, self.config_text, self.header.get("config_format", "toml"))
         f.attrs["created"] = self.header["created"]
         f.attrs["inputs"] = json.dumps(self.header["inputs"], sort_keys=True)
         scales = _write_axes(f, self.arc)
@@ -585,7 +655,7 @@ class ResultWriter:
             batch, size = [], 0
 
         for k in range(self.chunks):
-            name = self.partial / _chunk_name(k)
+            name = self.partial / chunk_name(k)
             arrays = self._kept.get(k)
             if arrays is None:
                 arrays = load_arrays(name)

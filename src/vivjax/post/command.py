@@ -38,760 +38,54 @@ the means and the maximum of the maxima; A/D is sqrt(sum_c P_c (A/D)_c^2).
 The file (default ``RESULT stem + .post.h5`` beside the result) is written atomically;
 every dataset has ``units`` and ``long_name``, arc lengths and angles are HDF5 dimension
 scales (``docs/post.md``, "POST.h5"). Range graphs go to ``OUTPUT stem + _plots/``.
+
+The jobs live in their own modules: :mod:`~vivjax.post.load_cases` (reading a result
+file's window and rebuilding its model), :mod:`~vivjax.post.hot_spots` (hot spots,
+stresses, damage rates), :mod:`~vivjax.post.case_envelopes` (envelopes, load cases
+combined), :mod:`~vivjax.post.post_file` (the POST.h5 writer and reader) and
+:mod:`~vivjax.post.figures` (range graphs); this module runs them
+(:func:`post_process`) and is the ``vivjax post`` command (:func:`post_from_args`).
 """
 
 from __future__ import annotations
 
-import datetime
-import json
 import math
 import sys
-import tomllib
-from dataclasses import dataclass, field
-from functools import partial
 from pathlib import Path
 
-import h5py
-import jax
 import numpy as np
 
-from vivjax.errors import UserError
-from vivjax.io.files import atomic_write, check_complete_result, claim_output
+from vivjax.io.files import claim_output
 from vivjax.io.schema import ConfigError
+from vivjax.post.case_envelopes import case_envelopes, combine_envelopes
 from vivjax.post.fatigue_config import DEFAULT, FatigueConfig, load_fatigue_config
-
-__all__ = ["ENVELOPES", "post_from_args", "post_process"]
-
-RUN_START_FRACTION = 0.2
-"""The default window starts after this fraction of the run (the start-up transient)."""
-
-#: the largest number of stress samples (time x hot spots x points) computed at once
-_BLOCK_SAMPLES = 4_000_000
-
-#: name: (coordinate, units, long name, plot label, plot unit, plot scale)
-ENVELOPES: dict[str, tuple[str, str, str, str, str, float]] = {
-    "effective_tension": ("segments", "N", "effective tension", "Effective tension", "kN", 1e-3),
-    "bending_moment": (
-        "joints",
-        "N m",
-        "bending moment (magnitude)",
-        "Bending moment",
-        "kN m",
-        1e-3,
-    ),
-    "curvature": ("joints", "1/m", "curvature", "Curvature", "1/m", 1.0),
-    "von_mises_stress": (
-        "joints",
-        "Pa",
-        "largest von Mises stress around the section (outer and inner surface)",
-        "Max. von Mises stress",
-        "MPa",
-        1e-6,
-    ),
-    "longitudinal_stress": (
-        "joints",
-        "Pa",
-        "largest axial + bending stress around the section at the outer surface (no SCF)",
-        "Max. axial + bending stress",
-        "MPa",
-        1e-6,
-    ),
-    "hoop_stress": (
-        "joints",
-        "Pa",
-        "Lame hoop stress at the bore (a solid section: at its surface)",
-        "Hoop stress at the bore",
-        "MPa",
-        1e-6,
-    ),
-    "displacement": (
-        "nodes",
-        "m",
-        "displacement from the static shape",
-        "Displacement from statics",
-        "m",
-        1.0,
-    ),
-}
-
-#: range graphs: (file stem, coordinate, panels); in_line and cross_flow are the RMS A/D
-PLOTS = (
-    ("tension", "segments", ("effective_tension",)),
-    (
-        "bending_and_stress",
-        "joints",
-        ("bending_moment", "curvature", "von_mises_stress", "longitudinal_stress", "hoop_stress"),
-    ),
-    ("motion", "nodes", ("displacement", "cross_flow", "in_line")),
+from vivjax.post.figures import PLOTS, write_figures
+from vivjax.post.hot_spots import StressSettings, case_stresses
+from vivjax.post.load_cases import (
+    REQUIRED_DATASETS,
+    RUN_START_FRACTION,
+    LoadCase,
+    read_case,
 )
-
-_COORD_NAMES = {
-    "segments": "unstretched arc length of the segment midpoint from the bottom end",
-    "joints": "unstretched arc length of the joint (hot spot) from the bottom end",
-    "nodes": "unstretched arc length of the node from the bottom end",
-}
-
-_FATIGUE_NAMES = {
-    "damage_per_year": ("1/year", "Miner damage per year at each point (load cases combined)"),
-    "life_per_point": ("year", "fatigue life at each point, with the DFF"),
-    "life": ("year", "fatigue life of the section (shortest around it), with the DFF"),
-    "critical_theta": ("rad", "angle of the shortest life around the section"),
-    "dff": ("1", "design fatigue factor"),
-    "scf": ("1", "stress concentration factor"),
-    "thickness": ("m", "thickness of the S-N thickness correction"),
-    "sn_m1": ("1", "S-N slope m1"),
-    "sn_log_a1": ("log10(MPa^m1)", "S-N intercept log10 a1 (S in MPa)"),
-    "sn_m2": ("1", "S-N slope m2 (NaN: one slope)"),
-    "sn_log_a2": ("log10(MPa^m2)", "S-N intercept log10 a2 (S in MPa; NaN: one slope)"),
-    "sn_n_switch": ("cycles", "cycles at the slope change (NaN: one slope)"),
-    "sn_k": ("1", "thickness exponent k"),
-    "sn_t_ref": ("m", "reference thickness of the thickness correction"),
-}
-
-
-# ----------------------------------------------------------------------------------------
-# reading a load case
-
-
-@dataclass
-class _Case:
-    """One load case's window of a result file and its rebuilt model."""
-
-    path: Path
-    probability: float
-    name: str
-    time: np.ndarray  # (nt,) the window's samples
-    incomplete: str | None
-    config: object
-    model: object
-    arc: dict  # nodes, segments, joints
-    data: dict  # effective_tension, wall_tension, bending_moment, curvature, position
-    static_position: np.ndarray | None
-    warnings: list = field(default_factory=list)
-
-
-def _config_format(text: str) -> str:
-    try:
-        tomllib.loads(text)
-        return "toml"
-    except tomllib.TOMLDecodeError:
-        return "yaml"
-
-
-def _rebuild(text: str, path: Path, config_dir: str | None = None):
-    """The model of a result file from its stored config text; relative paths in it are
-    tried against the result's folder, the folder its root attribute ``config_dir`` names
-    (the base config's, in a sweep's case result), then the working folder."""
-    from vivjax.io.build import build_model
-    from vivjax.io.config import parse_config
-
-    fmt = _config_format(text)
-    first = None
-    bases = [path.parent] + ([Path(config_dir)] if config_dir else []) + [Path(".")]
-    for base in bases:
-        try:
-            config = parse_config(text, fmt, base)
-            model, _ = build_model(config)
-            return config, model
-        except UserError as err:
-            first = first or err
-    lines = getattr(first, "problems", None) or str(first).splitlines()
-    raise ConfigError(f"{path}: cannot rebuild the model from the config it stores ({lines[0]})")
-
-
-def _window_mask(t: np.ndarray, window, path: Path, warn) -> np.ndarray:
-    if window is None:
-        t0, t1 = RUN_START_FRACTION * float(t[-1]), float(t[-1])
-    else:
-        t0, t1 = window
-        if t1 > t[-1] + 1e-9 * max(1.0, abs(t[-1])):
-            warn(
-                f"{path}: the window ends at {t1:g} s, after the last output "
-                f"({t[-1]:g} s); using the samples up to {t[-1]:g} s"
-            )
-    keep = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
-    if keep.sum() < 3:
-        raise ConfigError(
-            f"{path}: {int(keep.sum())} samples in the window "
-            f"[{t0:g}, {t1:g}] s (outputs from {t[0]:g} to {t[-1]:g} s); "
-            "need at least 3"
-        )
-    return keep
-
-
-#: datasets of a dynamic result file that post-processing reads
-REQUIRED_DATASETS = (
-    "time",
-    "nodes/arc_length",
-    "nodes/position",
-    "segments/arc_length",
-    "segments/effective_tension",
-    "segments/wall_tension",
-    "joints/arc_length",
-    "joints/bending_moment",
-    "joints/curvature",
-)
-
-
-def _read_case(path: Path, probability: float, name: str, window) -> _Case:
-    warnings: list[str] = []
-    if not path.is_file():
-        raise ConfigError(f"result file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ConfigError(f"{path}: not an HDF5 result file ({err})") from None
-    with f:
-        if "time" not in f or "nodes/position" not in f:
-            raise ConfigError(
-                f"{path}: not a dynamic result file of vivjax run (no /time or /nodes/position)"
-            )
-        check_complete_result(path, f.attrs)
-        missing = [name for name in REQUIRED_DATASETS if name not in f]
-        if missing:
-            raise ConfigError(
-                f"{path}: no dataset /{missing[0]}"
-                + (f" (nor {', '.join('/' + m for m in missing[1:])})" if missing[1:] else "")
-                + "; post-processing needs the outputs of vivjax run"
-            )
-        text = f.attrs.get("config", "")
-        if not text:
-            raise ConfigError(f"{path}: the result file stores no config (root attribute 'config')")
-        incomplete = f.attrs.get("incomplete")
-        incomplete = None if incomplete is None else str(incomplete)
-        t = f["time"][...]
-        if incomplete is not None:
-            warnings.append(
-                f"{path} is marked incomplete ({incomplete}); using its outputs "
-                f"up to t = {t[-1]:g} s"
-            )
-        keep = _window_mask(t, window, path, warnings.append)
-        idx = np.flatnonzero(keep)
-        sl = slice(int(idx[0]), int(idx[-1]) + 1)
-        data = {
-            "effective_tension": f["segments/effective_tension"][sl],
-            "wall_tension": f["segments/wall_tension"][sl],
-            "bending_moment": f["joints/bending_moment"][sl],
-            "curvature": f["joints/curvature"][sl],
-            "position": f["nodes/position"][sl],
-        }
-        arc = {g: f[f"{g}/arc_length"][...] for g in ("nodes", "segments", "joints")}
-        static = f["static/nodes/position"][...] if "static/nodes/position" in f else None
-        config_dir = f.attrs.get("config_dir")
-        config_dir = None if config_dir is None else str(config_dir)
-    if static is None:
-        warnings.append(
-            f"{path}: no static shape (/static/nodes/position); displacements "
-            "are from the mean position over the window"
-        )
-    config, model = _rebuild(text, path, config_dir)
-    if model.n_nodes != arc["nodes"].size:
-        raise ConfigError(
-            f"{path}: its config builds {model.n_nodes} nodes, the file holds {arc['nodes'].size}"
-        )
-    return _Case(
-        path,
-        float(probability),
-        name,
-        t[sl],
-        incomplete,
-        config,
-        model,
-        arc,
-        data,
-        static,
-        warnings,
-    )
-
-
-# ----------------------------------------------------------------------------------------
-# hot spots and stresses
-
-
-def _hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
-    """Moments (nt, J, 2) on the section frames, their arc lengths (J,) and the segment
-    pair (J, 2) of each joint: interior nodes plus the joint at a clamped end. A clamped
-    end is a ghost segment of zero length along the clamp direction, which gives the
-    model's clamp joint (length s_0 / 2, stiffness 2 EI / s_0). The section frames are
-    fixed to the wall: those of the shape ``r_static`` (N + 1, 3) carried along with each
-    joint's tangent (:func:`vivjax.post.stresses.joint_bending` with ``static``)."""
-    from vivjax.post.stresses import joint_bending
-
-    sec, bnd = model.section, model.boundary
-    s = np.asarray(sec.length, dtype=float)
-    ei = np.asarray(sec.bending_stiffness, dtype=float)
-    n = s.size
-    nodes = np.asarray(model.arc_length, dtype=float)
-    pos, ref, lengths, stiff = [r], [r_static], [s], [ei]
-    arc = list(nodes[1:-1])
-    pairs = [(j - 1, j) for j in range(1, n)]
-    if bnd.bottom_clamped:
-        d = np.asarray(bnd.bottom_clamp_direction, dtype=float)
-        pos.insert(0, r[:, :1] - d * s[0])
-        ref.insert(0, r_static[:1] - d * s[0])
-        lengths.insert(0, [0.0])
-        stiff.insert(0, ei[:1])
-        arc.insert(0, nodes[0])
-        pairs.insert(0, (0, 0))
-    if bnd.top_clamped:
-        d = np.asarray(bnd.top_clamp_direction, dtype=float)
-        pos.append(r[:, -1:] - d * s[-1])
-        ref.append(r_static[-1:] - d * s[-1])
-        lengths.append([0.0])
-        stiff.append(ei[-1:])
-        arc.append(nodes[-1])
-        pairs.append((n - 1, n - 1))
-    jb = joint_bending(
-        np.concatenate(pos, axis=1),
-        np.concatenate(lengths),
-        np.concatenate(stiff),
-        static=np.concatenate(ref, axis=0),
-    )
-    return np.asarray(jb.moment), np.asarray(arc, dtype=float), np.asarray(pairs, dtype=int)
-
-
-def _reference_shape(case: _Case) -> np.ndarray:
-    """The static shape of the result file, or the mean position over the window where
-    the file holds none (nodes, 3): the reference of displacements and section frames."""
-    if case.static_position is not None:
-        return case.static_position
-    return case.data["position"].mean(axis=0)
-
-
-def _hot_spot_loads(case: _Case, pairs: np.ndarray, arc: np.ndarray):
-    """Wall tension (nt, J), internal (J,) and external (nt, J) pressure at the joints."""
-    model = case.model
-    tw = case.data["wall_tension"]
-    tw_j = 0.5 * (tw[:, pairs[:, 0]] + tw[:, pairs[:, 1]])
-    fl = model.fluid
-    length = float(np.asarray(model.arc_length)[-1])
-    p_b, p_t = float(fl.pressure_bottom), float(fl.pressure_top)
-    p_i = p_b + (p_t - p_b) * arc / length
-    nodes = np.asarray(model.arc_length, dtype=float)
-    node_of = np.array([int(np.argmin(np.abs(nodes - a))) for a in arc])
-    env = model.environment
-    z = case.data["position"][:, node_of, 2]
-    p_o = float(env.water_density) * float(env.gravity) * np.maximum(-z, 0.0)
-    return tw_j, p_i, p_o
-
-
-def _nperseg(nt: int) -> int:
-    """Welch segment: the largest power of two <= nt / 2 (at least 8, at most nt)."""
-    return min(nt, max(8, 2 ** int(math.floor(math.log2(max(nt // 2, 1))))))
-
-
-@partial(jax.jit, static_argnames=("nperseg", "curve", "thickness"))
-def _spectral_rates(sigma, dt, nperseg: int, curve, thickness: float):
-    """Damage per second of each history (time on axis 0): Dirlik with the S-N curve,
-    the narrow-band (Rayleigh) estimate with its first slope (used where Dirlik's
-    parameters are not finite: a pure tone), and m0."""
-    from vivjax.post import spectral
-
-    f, g = spectral.psd_welch(sigma, dt, nperseg)
-    mom = spectral.spectral_moments(f, g)
-    dirlik = spectral.dirlik_damage_rate_sn(mom, curve, thickness)
-    log_a = curve.log_a1 - curve.m1 * math.log10(float(curve.thickness_factor(thickness)))
-    narrow = spectral.narrow_band_damage_rate(mom, curve.m1, log_a)
-    return dirlik, narrow, mom.m0
-
-
-@dataclass
-class _Settings:
-    n_points: int
-    scf: float
-    corrosion_allowance: float
-    curve: object | None  # SNCurve, None: no fatigue
-    thickness: float | None
-    method: str
-
-
-def _case_results(case: _Case, st: _Settings) -> dict:
-    """Per-time stresses at the hot spots (reduced around the section) and damage rates."""
-    from vivjax.post import fatigue as fat
-    from vivjax.post.stresses import joint_pipe_walls, pipe_section, pipe_stresses
-
-    moment, arc, pairs = _hot_spot_bending(
-        case.model, case.data["position"], _reference_shape(case)
-    )
-    expect = case.arc["joints"]
-    if expect.shape != arc.shape or not np.allclose(expect, arc, atol=1e-9 * arc.max()):
-        raise ConfigError(f"{case.path}: its joints do not match the model's joints")
-    # the pipe wall of each joint (not a buoyancy module's diameter); joints of one wall
-    # are computed together
-    od_j, id_j = joint_pipe_walls(case.model.section, pairs)
-    walls = sorted(set(zip(od_j.tolist(), id_j.tolist(), strict=True)))
-    groups = []
-    for od, idm in walls:
-        wall = 0.5 * (od - idm)
-        try:
-            section = pipe_section(od, wall, st.corrosion_allowance)
-        except ValueError:
-            raise ConfigError(
-                f"fatigue.corrosion_allowance = {st.corrosion_allowance:g} m: "
-                f"leaves no wall (wall thickness {wall:g} m)"
-            ) from None
-        thickness = st.thickness if st.thickness is not None else wall
-        index = np.flatnonzero((od_j == od) & (id_j == idm))
-        groups.append((section, float(thickness), index))
-    tw, p_i, p_o = _hot_spot_loads(case, pairs, arc)
-    nt, nj = tw.shape
-    n = st.n_points
-    thickness_j = np.empty(nj)
-    duration = float(case.time[-1] - case.time[0])
-    dt = duration / (nt - 1)
-    want_rf = st.curve is not None and st.method in ("rainflow", "both")
-    want_dk = st.curve is not None and st.method in ("dirlik", "both")
-    if want_dk:
-        steps = np.diff(case.time)
-        if not np.allclose(steps, dt, rtol=1e-6):
-            raise ConfigError(
-                f"{case.path}: the outputs are not equally spaced in the "
-                "window; method = 'dirlik' needs a constant output interval"
-            )
-        if nt < 16:
-            raise ConfigError(
-                f"{case.path}: {nt} samples in the window; method = 'dirlik' needs at least 16"
-            )
-    out = {k: np.empty((nt, nj)) for k in ("von_mises", "longitudinal", "hoop")}
-    rf = np.zeros((nj, n)) if want_rf else None
-    dk = np.zeros((nj, n)) if want_dk else None
-    fallback = 0
-    block = max(1, _BLOCK_SAMPLES // (nt * n))
-    blocks = [
-        (section, thickness, index[b0 : b0 + block])
-        for section, thickness, index in groups
-        for b0 in range(0, index.size, block)
-    ]
-    for section, thickness, b in blocks:
-        thickness_j[b] = thickness
-        surfaces = ("outer", "inner") if section.inner_radius > 0 else ("outer",)
-        res = pipe_stresses(
-            tw[:, b], moment[:, b], section, p_i[b], p_o[:, b], n_points=n, scf=st.scf, time_axis=0
-        )
-        vm = np.max([np.asarray(res[f"von_mises_{s}"]) for s in surfaces], axis=0)
-        out["von_mises"][:, b] = vm.max(axis=-1)
-        sl = np.asarray(res["axial"])[..., None] + np.asarray(res["bending_outer"])
-        out["longitudinal"][:, b] = sl.max(axis=-1)
-        out["hoop"][:, b] = np.asarray(res[f"hoop_{surfaces[-1]}"])[..., 0]
-        sigma = np.asarray(res["fatigue_outer"])  # (nt, Jb, n)
-        if want_rf:
-            rf[b] = fat.damage_per_year(fat.history_damage(sigma, st.curve, thickness), duration)
-        if want_dk:
-            rate, nb, m0 = _spectral_rates(sigma, dt, _nperseg(nt), st.curve, float(thickness))
-            rate, nb, m0 = np.asarray(rate), np.asarray(nb), np.asarray(m0)
-            bad = (m0 > 0) & ~np.isfinite(rate)  # Dirlik degenerates for a pure tone
-            fallback += int(bad.sum())
-            rate = np.where(m0 > 0, np.where(bad, nb, rate), 0.0)
-            dk[b] = rate * fat.SECONDS_PER_YEAR
-    uniform = np.ptp(thickness_j) == 0.0
-    return dict(
-        arc=arc,
-        thickness=float(thickness_j[0]) if uniform else thickness_j,
-        rainflow=rf,
-        dirlik=dk,
-        dirlik_fallback=fallback,
-        **out,
-    )
-
-
-# ----------------------------------------------------------------------------------------
-# envelopes
-
-
-def _flow_directions(case: _Case, mean_position: np.ndarray) -> np.ndarray:
-    """Unit flow direction (n, 3) at each node: the config's current heading, at the
-    node's mean depth for a table of headings."""
-    cur = case.config.data["environment"]["current"]
-    depth = np.maximum(-mean_position[:, 2], 0.0)
-    if cur["profile"] == "table" and cur["headings_deg"] is not None:
-        heading = np.deg2rad(np.interp(depth, cur["depths"], cur["headings_deg"]))
-    else:
-        heading = np.full(depth.shape, np.deg2rad(cur["heading_deg"]))
-    return np.stack([np.cos(heading), np.sin(heading), np.zeros_like(heading)], axis=-1)
-
-
-def _case_envelopes(case: _Case, hot: dict) -> dict:
-    from vivjax.post.envelopes import motion_ad
-
-    r = case.data["position"]
-    ref = _reference_shape(case)
-    series = {
-        "effective_tension": case.data["effective_tension"],
-        "bending_moment": case.data["bending_moment"],
-        "curvature": case.data["curvature"],
-        "von_mises_stress": hot["von_mises"],
-        "longitudinal_stress": hot["longitudinal"],
-        "hoop_stress": hot["hoop"],
-        "displacement": np.linalg.norm(r - ref, axis=-1),
-    }
-    env = {
-        k: dict(min=x.min(axis=0), mean=x.mean(axis=0), max=x.max(axis=0))
-        for k, x in series.items()
-    }
-    mean_r = r.mean(axis=0)
-    od = np.asarray(case.model.section.outer_diameter, dtype=float)
-    od_node = np.concatenate([od[:1], 0.5 * (od[1:] + od[:-1]), od[-1:]])
-    ad = jax.jit(motion_ad)(r, _flow_directions(case, mean_r), od_node)
-    env["ad"] = {k: np.asarray(ad[k]) for k in ("in_line", "cross_flow")}
-    # where each maximum is, for the summary
-    vm = hot["von_mises"]
-    it, j = np.unravel_index(int(np.argmax(vm)), vm.shape)
-    env["_vm_max"] = (float(vm[it, j]), float(hot["arc"][j]), float(case.time[it]))
-    return env
-
-
-def _combine_envelopes(per_case: list[dict], probs: list[float]) -> dict:
-    out = {}
-    for key in ENVELOPES:
-        out[key] = {
-            "min": np.min([e[key]["min"] for e in per_case], axis=0),
-            "mean": sum(p * e[key]["mean"] for e, p in zip(per_case, probs, strict=True)),
-            "max": np.max([e[key]["max"] for e in per_case], axis=0),
-        }
-    out["ad"] = {
-        k: np.sqrt(sum(p * e["ad"][k] ** 2 for e, p in zip(per_case, probs, strict=True)))
-        for k in ("in_line", "cross_flow")
-    }
-    return out
-
-
-# ----------------------------------------------------------------------------------------
-# the file
-
-
-def _put(g, name, data, units, long_name, dims=()):
-    ds = g.create_dataset(name, data=np.asarray(data, dtype=np.float64))
-    ds.attrs["units"] = units
-    ds.attrs["long_name"] = long_name
-    for i, scale in enumerate(dims):
-        if scale is not None:
-            ds.dims[i].attach_scale(scale)
-    return ds
-
-
-def _scale(g, name, data, units, long_name):
-    ds = _put(g, name, data, units, long_name)
-    ds.make_scale(name)
-    return ds
-
-
-def _write_post(path: Path, content: dict) -> None:
-    from vivjax._version import __version__
-
-    def write(tmp):
-        with h5py.File(tmp, "w") as f:
-            f.attrs["vivjax_version"] = __version__
-            f.attrs["created"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-            f.attrs["results"] = json.dumps([str(c.path) for c in content["cases"]])
-            f.attrs["fatigue_config"] = content["fatigue_text"]
-            f.attrs["hot_spots"] = (
-                "joints: the interior nodes 1 .. N - 1 (and a clamped end), where two "
-                "segments meet; stresses at the segment ends that meet there"
-            )
-            cases = content["cases"]
-            g = f.create_group("load_cases")
-            case = _scale(g, "case", np.arange(len(cases)), "1", "load case index")
-            g.attrs["result"] = [str(c.path) for c in cases]
-            g.attrs["name"] = [c.name for c in cases]
-            _put(
-                g,
-                "probability",
-                [c.probability for c in cases],
-                "1",
-                "probability of occurrence",
-                [case],
-            )
-            _put(
-                g,
-                "window_start",
-                [c.time[0] for c in cases],
-                "s",
-                "time of the first sample used",
-                [case],
-            )
-            _put(
-                g,
-                "window_end",
-                [c.time[-1] for c in cases],
-                "s",
-                "time of the last sample used",
-                [case],
-            )
-            _put(g, "samples", [c.time.size for c in cases], "1", "number of samples used", [case])
-            _put(
-                g,
-                "incomplete",
-                [c.incomplete is not None for c in cases],
-                "1",
-                "1 where the result file is marked incomplete",
-                [case],
-            )
-
-            coords = content["coords"]
-            env = f.create_group("envelopes")
-            for key, (coord, units, long_name, _, _, _) in ENVELOPES.items():
-                q = env.create_group(key)
-                q.attrs.update(units=units, long_name=long_name)
-                s = _scale(q, "arc_length", coords[coord], "m", _COORD_NAMES[coord])
-                for stat in ("min", "mean", "max"):
-                    _put(
-                        q,
-                        stat,
-                        content["envelopes"][key][stat],
-                        units,
-                        f"{stat} over the window of the {long_name}",
-                        [s],
-                    )
-            q = env.create_group("ad")
-            q.attrs.update(units="1", long_name="RMS amplitude over outer diameter")
-            s = _scale(q, "arc_length", coords["nodes"], "m", _COORD_NAMES["nodes"])
-            _put(
-                q,
-                "in_line",
-                content["envelopes"]["ad"]["in_line"],
-                "1",
-                "RMS in-line displacement over the outer diameter (along the current)",
-                [s],
-            )
-            _put(
-                q,
-                "cross_flow",
-                content["envelopes"]["ad"]["cross_flow"],
-                "1",
-                "RMS cross-flow displacement over the outer diameter",
-                [s],
-            )
-
-            fat = content.get("fatigue")
-            if fat is None:
-                return
-            g = f.create_group("fatigue")
-            g.attrs["method"] = fat["method"]
-            g.attrs["sn_curve"] = fat["out"]["sn_curve"].decode()
-            g.attrs["sn_environment"] = fat["out"]["sn_environment"].decode()
-            g.attrs["sn_source"] = fat["source"]
-            g.attrs["surface"] = "outer"
-            g.attrs["angle"] = (
-                "theta from the section axis e1 (the part of +z normal to "
-                "the joint tangent: the upper side of the pipe) towards "
-                "e2 = tangent x e1"
-            )
-            s = _scale(g, "arc_length", coords["joints"], "m", _COORD_NAMES["joints"])
-            th = _scale(
-                g,
-                "theta",
-                fat["out"]["theta"],
-                "rad",
-                "angle around the section from e1 towards e2",
-            )
-            case = _scale(g, "case", np.arange(len(cases)), "1", "load case index")
-            for key, value in fat["out"].items():
-                if key in ("arc_length", "theta", "sn_curve", "sn_environment"):
-                    continue
-                units, long_name = _FATIGUE_NAMES[key]
-                dims = {2: [s, th], 1: [s]}.get(np.ndim(value), [])
-                _put(g, key, value, units, long_name, dims)
-            _put(
-                g,
-                "case_damage_per_year",
-                fat["per_case"],
-                "1/year",
-                "damage per year of each load case while it acts",
-                [case, s, th],
-            )
-            crit = fat["critical"]
-            _put(
-                g, "critical_arc_length", crit["arc_length"], "m", "arc length of the shortest life"
-            )
-            _put(g, "critical_angle", crit["theta"], "rad", "angle of the shortest life")
-            _put(g, "critical_life", crit["life"], "year", "shortest fatigue life, with the DFF")
-            if "dirlik" in fat:
-                d = g.create_group("dirlik")
-                d.attrs["long_name"] = "Dirlik's spectral estimate beside rainflow"
-                for key in ("damage_per_year", "life_per_point", "life", "critical_theta"):
-                    units, long_name = _FATIGUE_NAMES[key]
-                    value = fat["dirlik"][key]
-                    dims = [s, th] if np.ndim(value) == 2 else [s]
-                    _put(d, key, value, units, f"{long_name}, Dirlik", dims)
-
-    atomic_write(path, write)
-
-
-# ----------------------------------------------------------------------------------------
-# figures
-
-
-def _plots(folder: Path, content: dict, title: str) -> list[Path]:
-    from matplotlib.figure import Figure
-
-    from vivjax.post.envelopes import plot_range_graph
-
-    folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    coords, env = content["coords"], content["envelopes"]
-
-    def panel(key):
-        _, _, _, label, unit, scale = ENVELOPES[key]
-        return dict(label=label, unit=unit, scale=scale, **env[key])
-
-    for name, coord, panels in PLOTS:
-        path = folder / f"{name}.png"
-        items = [
-            panel(k)
-            if k in ENVELOPES
-            else dict(label=f"RMS {k.replace('_', '-')} A/D", unit="1", mean=env["ad"][k])
-            for k in panels
-        ]
-        plot_range_graph(coords[coord], items, path, title=title)
-        written.append(path)
-    fat = content.get("fatigue")
-    if fat is not None:
-        fig = Figure(figsize=(7.0, 3.6), layout="constrained")
-        ax = fig.subplots()
-        s = coords["joints"]
-        lines = [(fat["method"], fat["out"]["life"], "C0")]
-        if "dirlik" in fat:
-            lines.append(("dirlik", fat["dirlik"]["life"], "C1"))
-        for label, life, color in lines:
-            ok = np.isfinite(life)
-            if ok.any():
-                ax.semilogy(s[ok], life[ok], marker=".", color=color, label=label)
-        crit = fat["critical"]
-        if math.isfinite(crit["life"]):
-            ax.semilogy(
-                [crit["arc_length"]],
-                [crit["life"]],
-                "v",
-                color="C3",
-                label=f"critical: {crit['life']:.3g} years at s = {crit['arc_length']:.4g} m",
-            )
-        else:
-            ax.text(
-                0.5, 0.5, "no fatigue damage in the window", transform=ax.transAxes, ha="center"
-            )
-        ax.set_xlabel("Arc length from the bottom (m)")
-        ax.set_ylabel(f"Fatigue life, DFF {fat['out']['dff']:g} (years)")
-        ax.grid(True, which="both", linewidth=0.4, alpha=0.6)
-        if ax.lines:
-            ax.legend(loc="best", fontsize="small")
-        ax.set_title(
-            f"{title}: curve {fat['out']['sn_curve'].decode()} "
-            f"({fat['out']['sn_environment'].decode()})",
-            fontsize="medium",
-        )
-        path = folder / "fatigue_life.png"
-        fig.savefig(path, format="png", dpi=120)
-        written.append(path)
-    return written
+from vivjax.post.post_file import ENVELOPES, write_post
+
+__all__ = [
+    "ENVELOPES",
+    "PLOTS",
+    "REQUIRED_DATASETS",
+    "RUN_START_FRACTION",
+    "post_from_args",
+    "post_process",
+]
 
 
 # ----------------------------------------------------------------------------------------
 # the command
 
 
-def _settings(fatigue: FatigueConfig | None) -> _Settings:
+def _settings(fatigue: FatigueConfig | None) -> StressSettings:
     if fatigue is None:
-        return _Settings(
+        return StressSettings(
             DEFAULT["n_points"],
             DEFAULT["scf"],
             DEFAULT["corrosion_allowance"],
@@ -799,7 +93,7 @@ def _settings(fatigue: FatigueConfig | None) -> _Settings:
             None,
             "rainflow",
         )
-    return _Settings(
+    return StressSettings(
         fatigue.n_points,
         fatigue.scf,
         fatigue.corrosion_allowance,
@@ -809,7 +103,7 @@ def _settings(fatigue: FatigueConfig | None) -> _Settings:
     )
 
 
-def _same_mesh(cases: list[_Case]) -> None:
+def _same_mesh(cases: list[LoadCase]) -> None:
     first = cases[0]
     for c in cases[1:]:
         for g in ("nodes", "segments", "joints"):
@@ -821,7 +115,7 @@ def _same_mesh(cases: list[_Case]) -> None:
                 )
 
 
-def _title(cases: list[_Case]) -> str:
+def _title(cases: list[LoadCase]) -> str:
     name = cases[0].config.data.get("description") or cases[0].path.name
     if len(cases) > 1:
         return f"{name} and {len(cases) - 1} more load case(s)"
@@ -884,7 +178,7 @@ def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
 
     window = fatigue_config.window if fatigue_config is not None else None
     cases = [
-        _read_case(Path(x[0]), float(x[1]), x[2] if len(x) > 2 else Path(x[0]).name, window)
+        read_case(Path(x[0]), float(x[1]), x[2] if len(x) > 2 else Path(x[0]).name, window)
         for x in items
     ]
     for x, case in zip(items, cases, strict=True):
@@ -901,9 +195,9 @@ def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
     st = _settings(fatigue_config)
     probs = [c.probability for c in cases]
 
-    per_case_hot = [_case_results(c, st) for c in cases]
-    per_case_env = [_case_envelopes(c, h) for c, h in zip(cases, per_case_hot, strict=True)]
-    envelopes = _combine_envelopes(per_case_env, probs)
+    per_case_hot = [case_stresses(c, st) for c in cases]
+    per_case_env = [case_envelopes(c, h) for c, h in zip(cases, per_case_hot, strict=True)]
+    envelopes = combine_envelopes(per_case_env, probs)
     hot0 = per_case_hot[0]
     coords = dict(
         nodes=cases[0].arc["nodes"], segments=cases[0].arc["segments"], joints=hot0["arc"]
@@ -986,14 +280,14 @@ def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
         content["fatigue"] = fat_content
         summary["critical"] = critical
 
-    _write_post(output, content)
+    write_post(output, content)
     if plots:
         folder = output.with_name(output.stem + "_plots")
-        summary["plots"] = _plots(folder, content, _title(cases))
+        summary["plots"] = write_figures(folder, content, _title(cases))
     return summary
 
 
-def _check_sea_state(case: _Case, sea_state) -> None:
+def _check_sea_state(case: LoadCase, sea_state) -> None:
     """Refuse the result of a scatter cell whose sea differs from the cell's (Hs, Tp)."""
     waves = case.config.data["environment"].get("waves") or {}
     got = (waves.get("significant_height"), waves.get("peak_period"))

@@ -10,7 +10,9 @@
   tension, the bending moment, the maximum tensile stress and the displacement from the
   static shape.
 
-The title is the config's ``description`` (or the file name). ``vivjax plot`` is its
+The title is the config's ``description`` (or the file name), read from the stored config
+text in its stored format (TOML or YAML). The file is read through
+:func:`vivjax.io.results.read_result`. ``vivjax plot`` is its
 command: the result must be a complete HDF5 result of ``vivjax run`` (not the partial
 file of a run), the arc lengths within the riser (0 to its length), and the folder goes
 through :func:`vivjax.io.files.claim_output`. Imports only h5py, numpy, matplotlib and
@@ -20,14 +22,22 @@ through :func:`vivjax.io.files.claim_output`. Imports only h5py, numpy, matplotl
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
-import h5py
 import numpy as np
 
-from vivjax.io.files import check_complete_result, claim_output
+from vivjax.io.files import claim_output
+from vivjax.io.results import read_result
 from vivjax.io.schema import ConfigError
+
+#: quantities of a dynamic result file that the figures read
+QUANTITIES = (
+    "effective_tension",
+    "max_tensile_stress",
+    "bending_moment",
+    "reaction_top",
+    "position",
+)
 
 #: datasets of a dynamic result file that the figures read
 REQUIRED_DATASETS = (
@@ -41,15 +51,6 @@ REQUIRED_DATASETS = (
     "joints/bending_moment",
     "reactions/top",
 )
-
-
-def _title(f, path: Path) -> str:
-    text = f.attrs.get("config", "")
-    try:
-        description = tomllib.loads(text).get("description", "") if text else ""
-    except tomllib.TOMLDecodeError:
-        description = ""
-    return description or path.name
 
 
 def _nearest(s: np.ndarray, at) -> list[int]:
@@ -86,31 +87,17 @@ def plot_result(path, folder=None, at=None) -> list[Path]:
 
     path = Path(path)
     folder = Path(folder) if folder is not None else default_folder(path)
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ConfigError(f"{path}: not an HDF5 result file ({err})") from None
-    with f:
-        if "time" not in f:
-            raise ConfigError(f"{path}: not a dynamic result file of vivjax run (no /time)")
-        check_complete_result(path, f.attrs)
-        missing = [name for name in REQUIRED_DATASETS if name not in f]
-        if missing:
-            raise ConfigError(f"{path}: no dataset /{missing[0]}; cannot plot it")
-        length = float(f["nodes/arc_length"][-1])
-        if at:
-            _check_at(at, length)
-        title = _title(f, path)
-        t = f["time"][...]
-        s_seg = f["segments/arc_length"][...]
-        s_joint = f["joints/arc_length"][...]
-        s_node = f["nodes/arc_length"][...]
-        te = f["segments/effective_tension"][...]
-        moment = f["joints/bending_moment"][...]
-        stress = f["segments/max_tensile_stress"][...]
-        top = np.linalg.norm(f["reactions/top"][...], axis=-1)
-        position = f["nodes/position"][...]
-        static = f["static/nodes/position"][...] if "static/nodes/position" in f else None
+    r = read_result(path, QUANTITIES, dynamic=True, why="cannot plot it")
+    length = float(r.arc_length.nodes[-1])
+    if at:
+        _check_at(at, length)
+    title = r.description or path.name
+    t, q = r.time, r.dynamic
+    s_seg, s_joint, s_node = r.arc_length.segments, r.arc_length.joints, r.arc_length.nodes
+    te, moment, stress = q.effective_tension, q.bending_moment, q.max_tensile_stress
+    top = np.linalg.norm(q.reaction_top, axis=-1)
+    position = q.position
+    static = r.static.position if r.static is not None else None
     at = [0.05 * length, 0.5 * length, 0.95 * length] if not at else list(at)
     folder.mkdir(parents=True, exist_ok=True)
     written = []

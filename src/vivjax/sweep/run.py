@@ -178,9 +178,8 @@ def run_case_results(sweep: Sweep, folder: str | Path, progress: bool | None = N
     against which ``vivjax post`` resolves the relative paths of the stored config (table
     and RAO files).
     """
-    import h5py
-
-    from vivjax.io.results_file import partial_folder
+    from vivjax.io.results import read_result
+    from vivjax.io.results_file import partial_folder, write_result_attributes
     from vivjax.pipeline import run_dynamics
 
     require_x64()
@@ -192,13 +191,15 @@ def run_case_results(sweep: Sweep, folder: str | Path, progress: bool | None = N
         path = case_result_path(folder, c)
         paths.append(path)
         if path.is_file():
-            with h5py.File(path, "r") as f:
-                same = f.attrs.get("config", "") == config.text and "incomplete" not in f.attrs
+            stored = read_result(path, (), check=False)
+            same = stored.config == config.text and stored.incomplete is None
             if same:
                 continue
             path.unlink()
         run_dynamics(config, path, progress=progress, resume=partial_folder(path).is_dir())
-        with h5py.File(path, "a") as f:
-            f.attrs["config_dir"] = str(Path(sweep.base.base_dir).resolve())
-            f.attrs["sweep_case"] = sweep.describe(c)
+        write_result_attributes(
+            path,
+            config_dir=str(Path(sweep.base.base_dir).resolve()),
+            sweep_case=sweep.describe(c),
+        )
     return paths
