@@ -83,6 +83,12 @@ _PUBLIC: dict[str, str] = {
     "run_modes": "vivjax.pipeline",
     "run_dynamics": "vivjax.pipeline",
     "ResultWriter": "vivjax.io.results_file",
+    "read_result": "vivjax.io.results",
+    "RunResult": "vivjax.io.results",
+    "read_post": "vivjax.post.post_file",
+    "PostResult": "vivjax.post.post_file",
+    "read_sweep": "vivjax.sweep.output",
+    "SweepResult": "vivjax.sweep.output",
     # coefficient tables
     "AbstractCoefficient": "vivjax.physics.coefficients",
     "ConstantCoefficient": "vivjax.physics.coefficients",

@@ -252,6 +252,19 @@ def partial_file(path) -> Path:
     return path.with_name(path.name + ".partial")
 
 
+def finish_partial(tmp, path) -> None:
+    """Flush the assembled ``NAME.partial`` (``tmp``) to the disk and rename it to ``path``
+    (then flush the folder): the end of a run's or a sweep's file. Those files are
+    assembled under the fixed name ``NAME.partial`` rather than through
+    :func:`vivjax.io.files.durable_write`'s temporary names: a run lays it out (its whole
+    space reserved) before the time integration, and a process killed while assembling
+    leaves a file the next attempt overwrites."""
+    fsync_path(tmp)
+    os.replace(tmp, path)
+    with contextlib.suppress(OSError):  # a folder that cannot be opened (Windows)
+        fsync_path(Path(path).parent)
+
+
 def write_static_group(f, static, arc):
     """Write static results (dict from :func:`vivjax.results.static_results`) to /static."""
     root = f.require_group("static")
@@ -615,8 +628,7 @@ class ResultWriter:
             laid_out, self._laid_out = self._laid_out, False
             with h5py.File(self.tmp, "r+" if laid_out else "w") as f:
                 self._assemble(f, laid_out)
-            fsync_path(self.tmp)
-            os.replace(self.tmp, self.path)
+            finish_partial(self.tmp, self.path)
         fault_point("run.replaced")
         remove_tree(self.partial)
 

@@ -32,15 +32,17 @@ files, verifies every chunk and runs again those that are missing or damaged. Wh
 chunk is in, the HDF5 file is written as ``NAME.partial`` from the folder, renamed into
 place, and the folder removed.
 
+:func:`read_sweep` reads a finished file into a :class:`SweepResult`; the paths of the
+layout are known only here.
+
 May import :mod:`vivjax.io`.
 """
 
 from __future__ import annotations
 
 import datetime
-import hashlib
 import json
-import os
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
@@ -52,7 +54,6 @@ from vivjax.io.files import (
     durable_write,
     fault_point,
     file_digests,
-    fsync_path,
     load_arrays,
     remove_tree,
     save_arrays,
@@ -60,10 +61,16 @@ from vivjax.io.files import (
 from vivjax.io.results_file import (
     ResumeError,
     changed_input,
+    chunk_name,
+    finish_partial,
     new_partial_folder,
+    partial_file,
     partial_folder,
+    put_scale,
     read_header,
+    text_digest,
 )
+from vivjax.io.schema import CONFIG_SUFFIXES
 from vivjax.sweep.config import RESPONSES, TIME_SERIES, Sweep
 
 DIM_DOCS = {
@@ -73,20 +80,7 @@ DIM_DOCS = {
 }
 
 
-def _partial(path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path.with_name(path.name + ".partial")
-
-
 _HEADER, _SETUP, _FORMAT = "sweep.json", "setup.npz", "vivjax-sweep-partial-1"
-
-
-def _chunk_name(index: int) -> str:
-    return f"chunk_{index:06d}.npz"
-
-
-def _sha(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def sweep_inputs(sweep: Sweep) -> dict[str, str]:
@@ -99,14 +93,12 @@ def sweep_inputs(sweep: Sweep) -> dict[str, str]:
 
 
 def _scale(f, name, data, units, long_name):
-    ds = f.create_dataset(name, data=data)
-    ds.attrs.update(units=units, long_name=long_name)
-    ds.make_scale(name)
-    return ds
+    return put_scale(f, name, data, units, long_name, dtype=None)
 
 
 def _base_format(sweep: Sweep) -> str:
-    return "yaml" if sweep.base_source.lower().endswith((".yml", ".yaml")) else "toml"
+    """The base config's format: that of its file's suffix; TOML for ``[sweep.model]``."""
+    return CONFIG_SUFFIXES.get(Path(sweep.base_source).suffix.lower(), "toml")
 
 
 class SweepWriter:
@@ -124,7 +116,7 @@ class SweepWriter:
         _reopen: bool = False,
     ):
         self.path = Path(path)
-        self.tmp = _partial(self.path)
+        self.tmp = partial_file(self.path)
         self.partial = partial_folder(self.path)
         self.sweep, self.plan = sweep, plan
         self.failed: dict[int, list[int]] = {}  # chunk written: its failed cases
@@ -132,8 +124,8 @@ class SweepWriter:
             return
         self.header = {
             "format": _FORMAT,
-            "sweep_sha256": _sha(sweep.text),
-            "base_sha256": _sha(sweep.base_text),
+            "sweep_sha256": text_digest(sweep.text),
+            "base_sha256": text_digest(sweep.base_text),
             "inputs": sweep_inputs(sweep),
             "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         }
@@ -156,9 +148,8 @@ class SweepWriter:
         """
         folder = partial_folder(Path(path))
         header = read_header(folder, _HEADER, _FORMAT)
-        if header.get("sweep_sha256") != _sha(sweep.text) or header.get("base_sha256") != _sha(
-            sweep.base_text
-        ):
+        same = header.get("sweep_sha256") == text_digest(sweep.text)
+        if not same or header.get("base_sha256") != text_digest(sweep.base_text):
             raise ResumeError(
                 f"{folder} was written from a different sweep or base config; not "
                 "resuming (run without --resume to start again)"
@@ -183,7 +174,7 @@ class SweepWriter:
         for index in range(sweep.n_chunks):
             result = w._chunk(index)
             if result is not None:
-                keep.add(_chunk_name(index))
+                keep.add(chunk_name(index))
                 w.failed[index] = _failed(result)
         for p in folder.iterdir():  # damaged chunks, temporary files: run again
             if p.name not in keep:
@@ -192,7 +183,7 @@ class SweepWriter:
 
     def _chunk(self, index: int) -> dict | None:
         """Chunk ``index``'s stored result, or None when missing or damaged."""
-        result = load_arrays(self.partial / _chunk_name(index))
+        result = load_arrays(self.partial / chunk_name(index))
         if result is None or result.get("cases") is None:
             return None
         if result["cases"].tolist() != list(self.sweep.chunk(index)):
@@ -204,7 +195,7 @@ class SweepWriter:
 
     def write_chunk(self, index: int, result: dict) -> None:
         """Store a chunk's responses (leading axis: its cases) and ``ok`` as one file."""
-        save_arrays(self.partial / _chunk_name(index), result, fault="sweep.chunk")
+        save_arrays(self.partial / chunk_name(index), result, fault="sweep.chunk")
         fault_point("sweep.chunk.renamed")
         self.failed[index] = _failed(result)
 
@@ -226,14 +217,13 @@ class SweepWriter:
                 result = self._chunk(index)
                 if result is None:
                     raise OSError(
-                        f"{self.partial / _chunk_name(index)} is missing or damaged; run "
+                        f"{self.partial / chunk_name(index)} is missing or damaged; run "
                         "the same command with --resume to run it again"
                     )
                 self._write(f, index, result)
                 if index == self.sweep.n_chunks // 2:
                     fault_point("sweep.assemble")
-        fsync_path(self.tmp)
-        os.replace(self.tmp, self.path)
+        finish_partial(self.tmp, self.path)
         fault_point("sweep.replaced")
         remove_tree(self.partial)
 
@@ -355,3 +345,114 @@ def _failed(result: dict) -> list[int]:
 def _long_name(p) -> str:
     entry = "" if p.index is None else f", entry {p.index}"
     return f"{p.doc}{entry} (swept {p.name})" if p.doc else f"swept {p.name}"
+
+
+# ----------------------------------------------------------------------------------------
+# the reader
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A sweep file (:func:`read_sweep`; the layout of the module docstring).
+
+    ``parameters``: the swept keys in the config's order with their values (units in
+    ``units``); ``responses``: each response of :data:`vivjax.sweep.config.RESPONSES` the
+    file holds, shape (case dimensions..., node | segment | joint), NaN where a case failed
+    or has not run; ``case_ok`` (1 ran, 0 failed, -1 not run yet); ``arc_length``: the base
+    case's arc lengths [m] by ``node``, ``segment``, ``joint``; ``time`` [s] and
+    ``time_series`` with ``save_time_series`` (else None and {}); ``units`` maps every
+    dataset read to its ``units``."""
+
+    path: Path
+    vivjax_version: str
+    created: str
+    sweep_config: str
+    base_config: str
+    base_config_format: str
+    combine: str
+    window: np.ndarray
+    solver: str
+    parameters: dict
+    responses: dict
+    case_ok: np.ndarray
+    chunk_done: np.ndarray
+    natural_frequency_cf: float
+    arc_length: dict
+    time: np.ndarray | None = None
+    time_series: dict = field(default_factory=dict)
+    units: dict = field(default_factory=dict)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The case dimensions: one per parameter (``product``) or (cases,) (``zip``)."""
+        return tuple(self.case_ok.shape)
+
+    def base_data(self) -> dict:
+        """The base config, validated (defaults filled in), from its stored text."""
+        from vivjax.io.config import validate_config
+        from vivjax.io.schema import parse_text
+
+        return validate_config(parse_text(self.base_config, self.base_config_format))
+
+
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def parameter_names(f) -> list[str]:
+    """The swept keys of an open sweep file, in the config's order."""
+    ds = f["case_ok"]
+    if _text(f.attrs["combine"]) == "product":
+        return [ds.dims[i][0].name.lstrip("/") for i in range(ds.ndim)]
+    return _text(ds.attrs["coordinates"]).split()
+
+
+def read_sweep(path) -> SweepResult:
+    """Read a finished sweep file into a :class:`SweepResult`.
+
+    **Raises:** :class:`~vivjax.io.schema.ConfigError` naming the file for one that does
+    not exist, is not HDF5 or is not a sweep file (no ``/case_ok``)."""
+    from vivjax.io.schema import ConfigError
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"sweep file {str(path)!r} does not exist")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise ConfigError(f"{path}: not an HDF5 file ({err})") from None
+    units: dict[str, str] = {}
+
+    def read(name):
+        ds = f[name]
+        units[name] = _text(ds.attrs.get("units", ""))
+        return ds[()]
+
+    with f:
+        if "case_ok" not in f or "combine" not in f.attrs:
+            raise ConfigError(f"{path}: not a sweep file of vivjax sweep (no /case_ok)")
+        a = f.attrs
+        names = parameter_names(f)
+        series = {}
+        if "time_series" in f:
+            series = {k: read(f"time_series/{k}") for k in TIME_SERIES if k in f["time_series"]}
+        return SweepResult(
+            path=path,
+            vivjax_version=_text(a.get("vivjax_version", "")),
+            created=_text(a.get("created", "")),
+            sweep_config=_text(a.get("sweep_config", "")),
+            base_config=_text(a.get("base_config", "")),
+            base_config_format=_text(a.get("base_config_format", "toml")),
+            combine=_text(a["combine"]),
+            window=np.asarray(a.get("window", [np.nan, np.nan]), dtype=np.float64),
+            solver=_text(a.get("solver", "")),
+            parameters={n: read(n) for n in names},
+            responses={n: read(n) for n in RESPONSES if n in f},
+            case_ok=read("case_ok"),
+            chunk_done=read("chunk_done"),
+            natural_frequency_cf=float(read("natural_frequency_cf")),
+            arc_length={d: read(f"{d}_arc_length") for d in DIM_DOCS if f"{d}_arc_length" in f},
+            time=read("time") if "time" in f else None,
+            time_series=series,
+            units=units,
+        )

@@ -11,7 +11,7 @@ against the reduced velocity U_r = U / (f_n D) (U the swept speed, D the base ca
 outer diameter, f_n the file's ``natural_frequency_cf``), with the Reynolds number
 Re = U D / nu on the top axis and the Strouhal line f / f_n = St U_r where St is a number.
 
-May import :mod:`vivjax.io`.
+Reads the file through :func:`vivjax.sweep.output.read_sweep`. May import :mod:`vivjax.io`.
 """
 
 from __future__ import annotations
@@ -21,12 +21,10 @@ import re
 import warnings
 from pathlib import Path
 
-import h5py
 import numpy as np
 from matplotlib.figure import Figure
 
-from vivjax.io.config import validate_config
-from vivjax.io.schema import parse_text
+from vivjax.sweep.output import read_sweep
 
 CURRENT_KEYS = ("environment.current.surface_speed", "environment.current.speeds")
 
@@ -77,15 +75,12 @@ def plot_sweep(path: str | Path, folder: str | Path) -> list[Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
-    with h5py.File(path, "r") as f:
-        combine = f.attrs["combine"]
-        base = validate_config(parse_text(f.attrs["base_config"], f.attrs["base_config_format"]))
-        responses = {name: f[name][...] for name, _, _ in _panel_names() if name in f}
-        speed = f["normal_current_speed"][...] if "normal_current_speed" in f else None
-        ok = f["case_ok"][...]
-        names = _parameter_names(f, combine)
-        coords = {n: f[n][...] for n in names}
-        f_n = float(f["natural_frequency_cf"][()]) if "natural_frequency_cf" in f else np.nan
+    result = read_sweep(path)
+    combine, base, ok = result.combine, result.base_data(), result.case_ok
+    responses = {n: result.responses[n] for n, _, _ in _panel_names() if n in result.responses}
+    speed = result.responses.get("normal_current_speed")
+    names, coords = list(result.parameters), result.parameters
+    f_n = result.natural_frequency_cf
     n_dims = ok.ndim
     scalars = {}
     for name, data in responses.items():
@@ -120,13 +115,6 @@ def _panel_names():
     for title, items, scale in PANELS:
         for name, _ in items:
             yield name, title, scale
-
-
-def _parameter_names(f, combine) -> list[str]:
-    ds = f["case_ok"]
-    if combine == "product":
-        return [ds.dims[i][0].name.lstrip("/") for i in range(ds.ndim)]
-    return ds.attrs["coordinates"].split()
 
 
 def _curves(x, axis, combine, shape, names, coords):
