@@ -11,8 +11,8 @@ import pytest
 from vivjax.cli import main
 from vivjax.physics.structure import curvature_binormal, joint_stiffness
 from vivjax.post.command import ENVELOPES
-from vivjax.post.hot_spots import hot_spot_bending
 from vivjax.post.fatigue_config import fatigue_markdown
+from vivjax.post.hot_spots import hot_spot_bending
 from vivjax.post.stresses import lame_stresses, pipe_section
 
 from cases import cantilever, tensioned_beam
@@ -119,6 +119,38 @@ def test_layout_units_and_scales(posted, post_file, capsys):
     plots = post.with_name("beam.post_plots")
     for name in ("tension", "bending_and_stress", "motion", "fatigue_life"):
         assert (plots / f"{name}.png").stat().st_size > 1000, name
+
+
+def test_read_post_returns_what_the_file_holds(posted, post_file):
+    from vivjax import read_post
+
+    _, result, fcfg, post = posted
+    p = read_post(post)
+    with h5py.File(post) as f:
+        for key in ENVELOPES:
+            for stat in ("arc_length", "min", "mean", "max"):
+                np.testing.assert_array_equal(
+                    getattr(p.envelopes[key], stat), f[f"envelopes/{key}/{stat}"][...]
+                )
+                assert (
+                    p.units[f"envelopes/{key}/{stat}"]
+                    == f[f"envelopes/{key}/{stat}"].attrs["units"]
+                )
+            assert p.envelopes[key].units == ENVELOPES[key][1]
+        np.testing.assert_array_equal(p.ad["cross_flow"], f["envelopes/ad/cross_flow"][...])
+        fat = p.fatigue
+        np.testing.assert_array_equal(fat.damage_per_year, f["fatigue/damage_per_year"][...])
+        np.testing.assert_array_equal(fat.dirlik["life"], f["fatigue/dirlik/life"][...])
+        assert fat.critical_life == float(f["fatigue/critical_life"][()])
+        assert p.units["fatigue/life"] == "year" and p.units["fatigue/theta"] == "rad"
+    assert fat.method == "rainflow" and fat.sn_curve == "F1"
+    assert fat.parameters["dff"] == 3.0 and fat.parameters["scf"] == 1.3
+    # the critical life is the shortest of the section lives (docs/post.md)
+    assert fat.critical_life == np.min(fat.life)
+    (case,) = p.load_cases
+    assert case.result == str(result) and case.probability == 1.0 and not case.incomplete
+    assert case.window_start == pytest.approx(0.4) and case.window_end == pytest.approx(2.0)
+    assert p.results == [str(result)] and p.fatigue_config == fcfg.read_text()
 
 
 def test_envelopes_are_those_of_the_result_over_the_window(posted, post_file):

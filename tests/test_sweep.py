@@ -357,6 +357,28 @@ def test_hdf5_opens_in_xarray_with_named_dimensions_and_units(main, tmp_path):
     assert np.all(responses_of(path)["case_ok"] == 1)
 
 
+def test_read_sweep_returns_what_the_file_holds(main):
+    from vivjax import read_sweep
+
+    sweep, out = main
+    r = read_sweep(out)
+    assert r.combine == "zip" and r.shape == (3,) and r.base_config_format == "toml"
+    assert r.sweep_config == sweep.text and r.base_config == sweep.base_text
+    assert list(r.parameters) == [p.name for p in sweep.parameters]
+    np.testing.assert_array_equal(r.parameters["environment.current.surface_speed"], [0.8, 1, 1.2])
+    assert r.units["environment.current.surface_speed"] == "m/s"
+    stored = responses_of(out)
+    assert set(r.responses) == set(stored) - {"case_ok"}
+    for name, values in r.responses.items():
+        np.testing.assert_array_equal(values, stored[name], err_msg=name)
+        assert r.units[name] == RESPONSES[name][1], name
+    np.testing.assert_array_equal(r.case_ok, [1, 1, 1])
+    np.testing.assert_array_equal(r.chunk_done, [1, 1])
+    assert r.arc_length["node"].size == 5 and r.units["node_arc_length"] == "m"
+    assert r.time is None and r.time_series == {}
+    assert r.base_data()["riser"]["segments"] == 4
+
+
 @pytest.mark.parametrize(
     "params, expected",
     [
