@@ -149,11 +149,14 @@ class RunResult:
         return value if isinstance(value, str) else ""
 
 
+def attr_text(value) -> str:
+    """An HDF5 string attribute (or dataset element) as ``str``, bytes decoded."""
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
 def _attr(attrs, name: str, default=None):
     value = attrs.get(name, default)
-    if value is None:
-        return None
-    return value.decode() if isinstance(value, bytes) else str(value)
+    return None if value is None else attr_text(value)
 
 
 def _read(f, name: str, units: dict, sl=None) -> np.ndarray:

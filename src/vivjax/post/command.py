@@ -61,6 +61,7 @@ from vivjax.post.case_envelopes import case_envelopes, combine_envelopes
 from vivjax.post.fatigue_config import DEFAULT, FatigueConfig, load_fatigue_config
 from vivjax.post.figures import PLOTS, write_figures
 from vivjax.post.hot_spots import StressSettings, case_stresses
+from vivjax.post.hot_spots import hot_spot_bending as _hot_spot_bending  # noqa: F401 - viv
 from vivjax.post.load_cases import (
     REQUIRED_DATASETS,
     RUN_START_FRACTION,

@@ -31,6 +31,7 @@ import numpy as np
 
 from vivjax._version import __version__
 from vivjax.io.files import atomic_write
+from vivjax.io.results import attr_text
 from vivjax.io.results_file import put_dataset, put_scale
 from vivjax.io.schema import ConfigError
 
@@ -327,10 +328,6 @@ class PostResult:
     units: dict = field(default_factory=dict)
 
 
-def _text(value) -> str:
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
 def read_post(path) -> PostResult:
     """Read a POST.h5 file of ``vivjax post``.
 
@@ -347,7 +344,7 @@ def read_post(path) -> PostResult:
 
     def read(name):
         ds = f[name]
-        units[name] = _text(ds.attrs.get("units", ""))
+        units[name] = attr_text(ds.attrs.get("units", ""))
         return ds[()]
 
     with f:
@@ -355,8 +352,8 @@ def read_post(path) -> PostResult:
             raise ConfigError(f"{path}: not a file of vivjax post (no /envelopes or /load_cases)")
         a = f.attrs
         g = f["load_cases"]
-        names = [_text(x) for x in g.attrs["name"]]
-        files = [_text(x) for x in g.attrs["result"]]
+        names = [attr_text(x) for x in g.attrs["name"]]
+        files = [attr_text(x) for x in g.attrs["result"]]
         columns = {
             k: read(f"load_cases/{k}")
             for k in ("probability", "window_start", "window_end", "samples", "incomplete")
@@ -378,17 +375,17 @@ def read_post(path) -> PostResult:
             q = f[f"envelopes/{key}"]
             envelopes[key] = Envelope(
                 *(read(f"envelopes/{key}/{s}") for s in ("arc_length", "min", "mean", "max")),
-                units=_text(q.attrs["units"]),
-                long_name=_text(q.attrs["long_name"]),
+                units=attr_text(q.attrs["units"]),
+                long_name=attr_text(q.attrs["long_name"]),
             )
         ad = {k: read(f"envelopes/ad/{k}") for k in ("arc_length", "in_line", "cross_flow")}
         fatigue = _read_fatigue(f, read) if "fatigue" in f else None
         return PostResult(
             path=path,
-            vivjax_version=_text(a.get("vivjax_version", "")),
-            created=_text(a.get("created", "")),
-            results=json.loads(_text(a.get("results", "[]"))),
-            fatigue_config=_text(a.get("fatigue_config", "")),
+            vivjax_version=attr_text(a.get("vivjax_version", "")),
+            created=attr_text(a.get("created", "")),
+            results=json.loads(attr_text(a.get("results", "[]"))),
+            fatigue_config=attr_text(a.get("fatigue_config", "")),
             load_cases=cases,
             envelopes=envelopes,
             ad=ad,
@@ -412,10 +409,10 @@ def _read_fatigue(f, read) -> PostFatigue:
     if "dirlik" in g:
         dirlik = {k: read(f"fatigue/dirlik/{k}") for k in arrays if k in g["dirlik"]}
     return PostFatigue(
-        method=_text(g.attrs["method"]),
-        sn_curve=_text(g.attrs["sn_curve"]),
-        sn_environment=_text(g.attrs["sn_environment"]),
-        sn_source=_text(g.attrs["sn_source"]),
+        method=attr_text(g.attrs["method"]),
+        sn_curve=attr_text(g.attrs["sn_curve"]),
+        sn_environment=attr_text(g.attrs["sn_environment"]),
+        sn_source=attr_text(g.attrs["sn_source"]),
         arc_length=read("fatigue/arc_length"),
         theta=read("fatigue/theta"),
         **{k: read(f"fatigue/{k}") for k in arrays},

@@ -58,6 +58,7 @@ from vivjax.io.files import (
     remove_tree,
     save_arrays,
 )
+from vivjax.io.results import attr_text
 from vivjax.io.results_file import (
     ResumeError,
     changed_input,
@@ -135,7 +136,7 @@ class SweepWriter:
 
         def started(tmp):
             save_arrays(tmp / _SETUP, setup)
-            durable_write(tmp / _HEADER, lambda p: p.write_text(json.dumps(self.header)))
+            durable_write(tmp / _HEADER, lambda p: p.writeattr_text(json.dumps(self.header)))
 
         new_partial_folder(self.partial, started)
 
@@ -395,16 +396,12 @@ class SweepResult:
         return validate_config(parse_text(self.base_config, self.base_config_format))
 
 
-def _text(value) -> str:
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
 def parameter_names(f) -> list[str]:
     """The swept keys of an open sweep file, in the config's order."""
     ds = f["case_ok"]
-    if _text(f.attrs["combine"]) == "product":
+    if attr_text(f.attrs["combine"]) == "product":
         return [ds.dims[i][0].name.lstrip("/") for i in range(ds.ndim)]
-    return _text(ds.attrs["coordinates"]).split()
+    return attr_text(ds.attrs["coordinates"]).split()
 
 
 def read_sweep(path) -> SweepResult:
@@ -425,7 +422,7 @@ def read_sweep(path) -> SweepResult:
 
     def read(name):
         ds = f[name]
-        units[name] = _text(ds.attrs.get("units", ""))
+        units[name] = attr_text(ds.attrs.get("units", ""))
         return ds[()]
 
     with f:
@@ -438,14 +435,14 @@ def read_sweep(path) -> SweepResult:
             series = {k: read(f"time_series/{k}") for k in TIME_SERIES if k in f["time_series"]}
         return SweepResult(
             path=path,
-            vivjax_version=_text(a.get("vivjax_version", "")),
-            created=_text(a.get("created", "")),
-            sweep_config=_text(a.get("sweep_config", "")),
-            base_config=_text(a.get("base_config", "")),
-            base_config_format=_text(a.get("base_config_format", "toml")),
-            combine=_text(a["combine"]),
+            vivjax_version=attr_text(a.get("vivjax_version", "")),
+            created=attr_text(a.get("created", "")),
+            sweep_config=attr_text(a.get("sweep_config", "")),
+            base_config=attr_text(a.get("base_config", "")),
+            base_config_format=attr_text(a.get("base_config_format", "toml")),
+            combine=attr_text(a["combine"]),
             window=np.asarray(a.get("window", [np.nan, np.nan]), dtype=np.float64),
-            solver=_text(a.get("solver", "")),
+            solver=attr_text(a.get("solver", "")),
             parameters={n: read(n) for n in names},
             responses={n: read(n) for n in RESPONSES if n in f},
             case_ok=read("case_ok"),
