@@ -136,7 +136,7 @@ class SweepWriter:
 
         def started(tmp):
             save_arrays(tmp / _SETUP, setup)
-            durable_write(tmp / _HEADER, lambda p: p.writeattr_text(json.dumps(self.header)))
+            durable_write(tmp / _HEADER, lambda p: p.write_text(json.dumps(self.header)))
 
         new_partial_folder(self.partial, started)
 
