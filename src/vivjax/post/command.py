@@ -37,7 +37,7 @@ the means and the maximum of the maxima; A/D is sqrt(sum_c P_c (A/D)_c^2).
 
 The file (default ``RESULT stem + .post.h5`` beside the result) is written atomically;
 every dataset has ``units`` and ``long_name``, arc lengths and angles are HDF5 dimension
-scales (``docs/post.md``, "POST.h5"). Range graphs go to ``OUTPUT stem + _plots/``.
+scales (``docs/results.md``, "POST.h5"). Range graphs go to ``OUTPUT stem + _plots/``.
 
 The jobs live in their own modules: :mod:`~vivjax.post.load_cases` (reading a result
 file's window and rebuilding its model), :mod:`~vivjax.post.hot_spots` (hot spots,

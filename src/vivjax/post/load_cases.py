@@ -17,6 +17,7 @@ import numpy as np
 
 from vivjax.errors import UserError
 from vivjax.io.results import read_result
+from vivjax.io.results_file import dataset_path
 from vivjax.io.schema import ConfigError
 
 RUN_START_FRACTION = 0.2
@@ -28,14 +29,8 @@ QUANTITIES = ("effective_tension", "wall_tension", "bending_moment", "curvature"
 #: datasets of a dynamic result file that post-processing reads
 REQUIRED_DATASETS = (
     "time",
-    "nodes/arc_length",
-    "nodes/position",
-    "segments/arc_length",
-    "segments/effective_tension",
-    "segments/wall_tension",
-    "joints/arc_length",
-    "joints/bending_moment",
-    "joints/curvature",
+    *(f"{g}/arc_length" for g in ("nodes", "segments", "joints")),
+    *(dataset_path(k) for k in QUANTITIES),
 )
 
 _WHY = "post-processing needs the outputs of vivjax run"

@@ -28,6 +28,7 @@ import numpy as np
 
 from vivjax.io.files import claim_output
 from vivjax.io.results import read_result
+from vivjax.io.results_file import dataset_path
 from vivjax.io.schema import ConfigError
 
 #: quantities of a dynamic result file that the figures read
@@ -42,14 +43,8 @@ QUANTITIES = (
 #: datasets of a dynamic result file that the figures read
 REQUIRED_DATASETS = (
     "time",
-    "nodes/arc_length",
-    "nodes/position",
-    "segments/arc_length",
-    "segments/effective_tension",
-    "segments/max_tensile_stress",
-    "joints/arc_length",
-    "joints/bending_moment",
-    "reactions/top",
+    *(f"{g}/arc_length" for g in ("nodes", "segments", "joints")),
+    *(dataset_path(k) for k in QUANTITIES),
 )
 
 

@@ -1,7 +1,7 @@
 """POST.h5, the file of ``vivjax post``: its writer :func:`write_post` and its reader
 :func:`read_post` (the one place that knows its HDF5 paths).
 
-Layout (docs/post.md, "POST.h5"); every dataset has ``units`` and ``long_name``, arc
+Layout (docs/results.md, "POST.h5"); every dataset has ``units`` and ``long_name``, arc
 lengths, angles and load cases are HDF5 dimension scales:
 
 - root attributes ``vivjax_version``, ``created``, ``results`` (JSON list of the result
