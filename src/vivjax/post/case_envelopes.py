@@ -17,11 +17,11 @@ import jax
 import numpy as np
 
 from vivjax.post.hot_spots import reference_shape
-from vivjax.post.load_cases import LoadCase
+from vivjax.post.load_cases import CaseWindow
 from vivjax.post.post_file import ENVELOPES
 
 
-def flow_directions(case: LoadCase, mean_position: np.ndarray) -> np.ndarray:
+def flow_directions(case: CaseWindow, mean_position: np.ndarray) -> np.ndarray:
     """Unit flow direction (n, 3) at each node: the config's current heading, at the
     node's mean depth for a table of headings."""
     cur = case.config.data["environment"]["current"]
@@ -33,7 +33,7 @@ def flow_directions(case: LoadCase, mean_position: np.ndarray) -> np.ndarray:
     return np.stack([np.cos(heading), np.sin(heading), np.zeros_like(heading)], axis=-1)
 
 
-def case_envelopes(case: LoadCase, hot: dict) -> dict:
+def case_envelopes(case: CaseWindow, hot: dict) -> dict:
     from vivjax.post.envelopes import motion_ad
 
     r = case.data["position"]

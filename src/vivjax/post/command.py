@@ -65,7 +65,7 @@ from vivjax.post.hot_spots import hot_spot_bending as _hot_spot_bending  # noqa:
 from vivjax.post.load_cases import (
     REQUIRED_DATASETS,
     RUN_START_FRACTION,
-    LoadCase,
+    CaseWindow,
     read_case,
 )
 from vivjax.post.post_file import ENVELOPES, write_post
@@ -104,7 +104,7 @@ def _settings(fatigue: FatigueConfig | None) -> StressSettings:
     )
 
 
-def _same_mesh(cases: list[LoadCase]) -> None:
+def _same_mesh(cases: list[CaseWindow]) -> None:
     first = cases[0]
     for c in cases[1:]:
         for g in ("nodes", "segments", "joints"):
@@ -116,7 +116,7 @@ def _same_mesh(cases: list[LoadCase]) -> None:
                 )
 
 
-def _title(cases: list[LoadCase]) -> str:
+def _title(cases: list[CaseWindow]) -> str:
     name = cases[0].config.data.get("description") or cases[0].path.name
     if len(cases) > 1:
         return f"{name} and {len(cases) - 1} more load case(s)"
@@ -288,7 +288,7 @@ def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
     return summary
 
 
-def _check_sea_state(case: LoadCase, sea_state) -> None:
+def _check_sea_state(case: CaseWindow, sea_state) -> None:
     """Refuse the result of a scatter cell whose sea differs from the cell's (Hs, Tp)."""
     waves = case.config.data["environment"].get("waves") or {}
     got = (waves.get("significant_height"), waves.get("peak_period"))

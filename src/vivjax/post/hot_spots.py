@@ -25,7 +25,7 @@ import jax
 import numpy as np
 
 from vivjax.io.schema import ConfigError
-from vivjax.post.load_cases import LoadCase
+from vivjax.post.load_cases import CaseWindow
 
 #: the largest number of stress samples (time x hot spots x points) computed at once
 _BLOCK_SAMPLES = 4_000_000
@@ -73,7 +73,7 @@ def hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
     return np.asarray(jb.moment), np.asarray(arc, dtype=float), np.asarray(pairs, dtype=int)
 
 
-def reference_shape(case: LoadCase) -> np.ndarray:
+def reference_shape(case: CaseWindow) -> np.ndarray:
     """The static shape of the result file, or the mean position over the window where
     the file holds none (nodes, 3): the reference of displacements and section frames."""
     if case.static_position is not None:
@@ -81,7 +81,7 @@ def reference_shape(case: LoadCase) -> np.ndarray:
     return case.data["position"].mean(axis=0)
 
 
-def hot_spot_loads(case: LoadCase, pairs: np.ndarray, arc: np.ndarray):
+def hot_spot_loads(case: CaseWindow, pairs: np.ndarray, arc: np.ndarray):
     """Wall tension (nt, J), internal (J,) and external (nt, J) pressure at the joints."""
     model = case.model
     tw = case.data["wall_tension"]
@@ -128,7 +128,7 @@ class StressSettings:
     method: str
 
 
-def case_stresses(case: LoadCase, st: StressSettings) -> dict:
+def case_stresses(case: CaseWindow, st: StressSettings) -> dict:
     """Per-time stresses at the hot spots (reduced around the section) and damage rates."""
     from vivjax.post import fatigue as fat
     from vivjax.post.stresses import joint_pipe_walls, pipe_section, pipe_stresses

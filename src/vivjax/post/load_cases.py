@@ -37,7 +37,7 @@ _WHY = "post-processing needs the outputs of vivjax run"
 
 
 @dataclass
-class LoadCase:
+class CaseWindow:
     """One load case's window of a result file and its rebuilt model."""
 
     path: Path
@@ -96,7 +96,7 @@ def window_mask(t: np.ndarray, window, path: Path, warn) -> np.ndarray:
     return keep
 
 
-def read_case(path: Path, probability: float, name: str, window) -> LoadCase:
+def read_case(path: Path, probability: float, name: str, window) -> CaseWindow:
     """Load case ``name`` of probability ``probability``: the window of ``path``.
 
     **Raises:** :class:`~vivjax.io.schema.ConfigError` for a file that is missing, not
@@ -136,7 +136,7 @@ def read_case(path: Path, probability: float, name: str, window) -> LoadCase:
         raise ConfigError(
             f"{path}: its config builds {model.n_nodes} nodes, the file holds {arc['nodes'].size}"
         )
-    return LoadCase(
+    return CaseWindow(
         path,
         float(probability),
         name,
