@@ -81,6 +81,12 @@ _PUBLIC: dict[str, str] = {
     "static_results": "vivjax.post.quantities",
     "dynamic_results": "vivjax.post.quantities",
     "batched_dynamic_results": "vivjax.post.quantities",
+    "read_result": "vivjax.io.results",
+    "RunResult": "vivjax.io.results",
+    "read_post": "vivjax.post.post_file",
+    "PostResult": "vivjax.post.post_file",
+    "read_sweep": "vivjax.sweep.output",
+    "SweepResult": "vivjax.sweep.output",
     # coefficient tables
     "AbstractCoefficient": "vivjax.physics.coefficients",
     "ConstantCoefficient": "vivjax.physics.coefficients",
