@@ -59,9 +59,8 @@ def prescribed_motion(model: Model, t) -> tuple[Array, Array, Array]:
 
     The end kinematics (3-vectors) sit behind ``lax.optimization_barrier`` before they are
     placed on the end nodes: without it XLA fuses the motion's sines into every per-node
-    kernel and recomputes them element by element (on the seed riser the right-hand side
-    takes about 16 us with the barrier against about 140 us without it,
-    experiments/bench/profile_rhs.py).
+    kernel and recomputes them element by element, several times slower
+    (experiments/bench/profile_rhs.py measures it).
     """
     bnd = model.boundary
     ends = jax.lax.optimization_barrier(

@@ -18,12 +18,10 @@ O(outputs x state + steps_per_output x residuals), whatever the duration; the co
 extra forward pass. ``checkpoint="step"`` puts each step under ``jax.checkpoint``
 instead: the forward pass stores the solver's carry at every step (state and rates, 8.4 kB
 per step at 100 segments with one lift state per segment) and the backward pass
-recomputes one step at a time, with no stacked per-step residuals: measured 0.76-0.85 of
-the default's gradient time on the benchmark riser at 50 segments over 5 s, 0.9-1.0 on
-600 s at 100 segments, at memory O(steps x state) (docs/benchmarks.md). Both give the
-same gradient (the same arithmetic). Measured on the benchmark riser: the gradient costs
-fewer multiples of the forward time than through diffrax's loop, and the loop is free of
-the checkpoint problem of diffrax 0.7.2 with step ends on the save times
+recomputes one step at a time, with no stacked per-step residuals, at memory
+O(steps x state); which of the two is faster depends on the run's length (the figures are
+in docs/benchmarks.md). Both give the same gradient (the same arithmetic). The loop is free
+of the checkpoint problem of diffrax 0.7.2 with step ends on the save times
 (docs/theory.md).
 
 ``checkpoint="batched"`` replaces JAX's reverse pass through the loop by one written here
@@ -33,13 +31,10 @@ carry at every step, as ``"step"`` does. The backward pass takes the steps in bl
 over their stored carries; every step's linearisation point is known after the forward
 pass, only the cotangent is sequential), then applies the block's transposed steps one
 after another. The linearisation, most of a step's reverse-mode cost when the steps are
-differentiated one at a time (195 of 315 us at 100 segments), thus runs on arrays a block
-wide in one set of kernels instead of one step's small arrays per kernel; what remains is
-the sequential transposes, about three quarters of this pass's kernel time (178 kernels a
-step; docs/benchmarks.md). Measured on
-the benchmark riser at 100 segments, paired in one process (docs/benchmarks.md): 0.64 of
-the gradient time of ``"step"`` over 30 s, 0.57-0.68 of the default's over 30 and 600 s,
-the same gradient to rounding (1e-10 of its largest entry after 5400 steps). Reverse mode
+differentiated one at a time, thus runs on arrays a block wide in one set of kernels
+instead of one step's small arrays per kernel; what remains is the sequential transposes.
+It gives the same gradient to rounding; its gradient times against ``"output"`` and
+``"step"`` are in docs/benchmarks.md. Reverse mode
 only: forward mode (``jax.jvp``, ``jax.jacfwd``) through it is not defined; use
 ``"output"`` or ``"step"``.
 """
