@@ -524,7 +524,9 @@ def test_synth_model_typo_is_one_did_you_mean_line(tmp_path, capsys):
     path.write_text(dict_to_toml({"synth": synth}))
     assert commands.synth_main(path, tmp_path / "rec.h5") == 2
     err = capsys.readouterr().err.splitlines()
-    assert "vivjax: synth.model.diamter: unknown key (did you mean 'diameter'?)" in err
+    assert (
+        "vivjax: config error: synth.model.diamter: unknown key (did you mean 'diameter'?)" in err
+    )
     assert all(line.startswith("vivjax: ") for line in err)
     assert not (tmp_path / "rec.h5").exists()
 
@@ -580,7 +582,7 @@ def test_missing_output_folder_is_reported_before_any_compile(tmp_path, capsys, 
     assert commands.calibrate_main(cfg, out, progress=False) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1, err
-    assert err[0].startswith("vivjax: output ") and str(out.parent) in err[0]
+    assert err[0].startswith("vivjax: config error: output ") and str(out.parent) in err[0]
     assert "does not exist" in err[0]
 
 

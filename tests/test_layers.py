@@ -1,10 +1,11 @@
 """The package's import layers (docs/api.md, "Layout"): every import of a vivjax module by
 another, at module level or inside a function, goes down the layers, never up.
 
-The layers, from the bottom: the base modules (no vivjax imports at all); the model and the
-physics (one layer: the model's types hold the physics' interfaces, the physics reads the
-model); the solvers; io; post; the jobs built on them (pipeline and commands, then sweep,
-viv and calibration); the CLI and the package's namespace on top.
+The layers, from the bottom: the base modules (no vivjax imports at all), then ``_exit``
+(the exit statuses of the error families); the model and the physics (one layer: the
+model's types hold the physics' interfaces, the physics reads the model); the solvers; io;
+post; the jobs built on them (pipeline, then sweep, viv and calibration); the CLI (``cli``
+and its verbs, ``_cli``) and the package's namespace on top.
 """
 
 import ast
@@ -17,18 +18,18 @@ BASE = {"_version", "_precision", "_lazy", "errors", "progress", "interrupts", "
 #: the layers a layer may import, besides itself
 ALLOWED = {
     **{name: set() for name in BASE},
+    "_exit": {"errors", "interrupts"},  # the exit statuses of the error families
     "model": BASE | {"physics"},
     "physics": BASE | {"model"},
     "solvers": BASE | {"model", "physics"},
-    "io": BASE | {"model", "physics"},
+    "io": BASE | {"_exit", "model", "physics"},
     "post": BASE | {"model", "physics", "solvers", "io"},
     "pipeline": BASE | {"model", "physics", "solvers", "io", "post"},
-    "commands": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
-    "sweep": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
-    "viv": BASE | {"model", "physics", "solvers", "io", "post", "pipeline", "commands"},
-    "calibration": BASE | {"model", "physics", "solvers", "io", "post"},
+    "sweep": BASE | {"_exit", "model", "physics", "solvers", "io", "post", "pipeline"},
+    "viv": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
+    "calibration": BASE | {"_exit", "model", "physics", "solvers", "io", "post"},
 }
-TOP = {"cli", "__init__"}  # may import anything
+TOP = {"cli", "_cli", "__init__"}  # may import anything
 
 
 def _layer(module: str) -> str:

@@ -1,14 +1,18 @@
 """The ``vivjax`` command: run, statics, modes, check, plot, post, viv, sweep, calibrate, synth,
 record.
 
-The parser is built without importing JAX, so ``vivjax --help`` and ``vivjax --version``
-answer at once; each verb's handler is imported when it runs. The CLI turns on float64
-(the library itself does not) and JAX's persistent compilation cache, and turns every
-error into lines on stderr without a traceback (``--debug`` shows it): exit status 2 for
-bad input (:class:`vivjax.errors.UserError`: configs, files, options), 1 for a run that
-failed (:class:`vivjax.errors.RunError`, I/O errors), 130 after Ctrl-C or SIGTERM (SIGTERM
-is turned into the same ``KeyboardInterrupt`` as Ctrl-C, so a job stopped by a batch
-system ends with its message too; the long jobs stop cleanly at their next safe point,
+Each verb is a module of :mod:`vivjax._cli` (its arguments and its handler, which raises
+the library's errors). The parser is built without importing JAX, so ``vivjax --help``
+and ``vivjax --version`` answer at once; each handler imports the library when it runs.
+:func:`main` turns on float64 (the library itself does not) and JAX's persistent
+compilation cache, runs the handler, and is the one place where errors become exit
+statuses (:func:`vivjax._exit.exit_status`), each a line on stderr without a traceback
+(``--debug`` shows it): 2 for bad input (:class:`vivjax.errors.UserError`: configs, files,
+options, outputs), 1 for a run that failed (:class:`vivjax.errors.RunError`, I/O errors),
+130 for a job stopped on request (:class:`vivjax.interrupts.Interrupted`, with the command
+that continues it) or after Ctrl-C or SIGTERM (SIGTERM is turned into the same
+``KeyboardInterrupt`` as Ctrl-C, so a job stopped by a batch system ends with its message
+too; the long jobs stop cleanly at their next safe point,
 :class:`vivjax.interrupts.StopRequest`).
 """
 
@@ -16,170 +20,21 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import errno
-import importlib
 import os
 import signal
 import sys
 import threading
 from pathlib import Path
 
+from vivjax._cli import VERBS, build_parser
 from vivjax._version import __version__
 
-#: verb -> (handler "module:function", help)
-_VERBS = {
-    "run": (
-        "vivjax.commands:run_from_args",
-        "statics, then the time integration; no CONFIG runs the built-in example",
-    ),
-    "statics": ("vivjax.commands:statics_from_args", "static equilibrium"),
-    "modes": (
-        "vivjax.commands:modes_from_args",
-        "natural frequencies and mode shapes about the statics",
-    ),
-    "check": ("vivjax.commands:check_from_args", "validate a config and build the model"),
-    "plot": (
-        "vivjax.post.plots:plot_from_args",
-        "time series at chosen arc lengths and envelopes along the riser of a result file",
-    ),
-    "post": (
-        "vivjax.post.command:post_from_args",
-        "stresses, envelopes and fatigue of a result file",
-    ),
-    "viv": (
-        "vivjax.viv.command:viv_from_args",
-        "frequency-domain VIV prediction from the modes and the Ce table (power balance)",
-    ),
-    "sweep": (
-        "vivjax.sweep.command:sweep_from_args",
-        "a batched parameter sweep (vmapped chunks; Dask workers or a cluster)",
-    ),
-    "calibrate": (
-        "vivjax.calibration.commands:calibrate_from_args",
-        "fit coefficient tables to towing-tank records (calibration config)",
-    ),
-    "synth": (
-        "vivjax.calibration.commands:synth_from_args",
-        "make a synthetic record from known coefficient tables plus noise",
-    ),
-    "record": (
-        "vivjax.io.record_import:record_from_args",
-        "towing-tank records: import a tank's CSV files (metadata TOML), check a record",
-    ),
-}
-
-
-def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--debug", action="store_true", help="show the Python traceback of an error")
+#: the verbs; each is the module ``vivjax._cli.<verb>`` (arguments and handler)
+_VERBS = VERBS
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="vivjax",
-        description="Differentiable lumped-mass simulator of flexible marine risers (JAX).",
-    )
-    p.add_argument("--version", action="version", version=f"vivjax {__version__}")
-    sub = p.add_subparsers(dest="verb", required=True, metavar="VERB")
-    add = {v: sub.add_parser(v, help=h, description=h) for v, (_, h) in _VERBS.items()}
-    for verb, parser in add.items():
-        _common(parser)
-        parser.set_defaults(handler=_VERBS[verb][0])
-
-    r = add["run"]
-    r.add_argument("config", nargs="?", help="TOML or YAML config (default: built-in example)")
-    r.add_argument("-o", "--output", help="result file (default: CONFIG stem + .h5)")
-    r.add_argument(
-        "--resume", action="store_true", help="continue an interrupted run from OUTPUT.partial.d"
-    )
-    r.add_argument("--no-progress", action="store_true", help="no progress bar or lines")
-    for verb, suffix in (("statics", ".statics.h5"), ("modes", ".modes.h5")):
-        s = add[verb]
-        s.add_argument("config", help="TOML or YAML config")
-        s.add_argument("-o", "--output", help=f"result file (default: CONFIG stem + {suffix})")
-    add["modes"].add_argument("--count", type=int, default=10, help="number of modes (default 10)")
-    add["check"].add_argument("config", help="TOML or YAML config")
-
-    pl = add["plot"]
-    pl.add_argument("result", help="result file of vivjax run (HDF5)")
-    pl.add_argument(
-        "-o",
-        "--output",
-        help="folder for the PNG files (default: RESULT stem + _plots next to the result)",
-    )
-    pl.add_argument(
-        "--at",
-        type=float,
-        nargs="+",
-        metavar="S",
-        help="arc lengths [m] of the time series (default: bottom, middle, top)",
-    )
-
-    po = add["post"]
-    po.add_argument("result", help="result file of vivjax run (HDF5)")
-    po.add_argument("--fatigue", help="fatigue config (TOML or YAML)")
-    po.add_argument("-o", "--output", help="post-processing file (default: RESULT stem + .post.h5)")
-    po.add_argument("--no-plots", action="store_true", help="write no PNG range graphs")
-
-    vv = add["viv"]
-    vv.add_argument("config", help="TOML or YAML model config")
-    vv.add_argument("--fatigue", help="fatigue config of vivjax post (TOML or YAML)")
-    vv.add_argument("-o", "--output", help="prediction file (default: CONFIG stem + .viv.h5)")
-    vv.add_argument(
-        "--competition",
-        choices=("dominant", "time_sharing"),
-        default="dominant",
-        help="mode competition rule (default dominant; docs/viv.md)",
-    )
-    vv.add_argument("--damping-ratio", type=float, help="modal structural damping ratio")
-
-    from vivjax.sweep.command import add_sweep_arguments
-    from vivjax.workers import add_worker_arguments
-
-    add_sweep_arguments(add["sweep"])
-
-    cal = add["calibrate"]
-    cal.add_argument("config", help="calibration config (TOML or YAML)")
-    cal.add_argument("-o", "--output", required=True, help="fitted tables (HDF5) to write")
-    cal.add_argument(
-        "--checkpoint",
-        default=None,
-        help="checkpoint file (default: OUTPUT with suffix .checkpoint.h5)",
-    )
-    cal.add_argument(
-        "--resume", action="store_true", help="continue from the checkpoint if it exists"
-    )
-    cal.add_argument("--plots", default=None, help="folder for PNG plots of the fit")
-    cal.add_argument(
-        "--iterations", type=int, default=None, help="override [calibration.optimizer] iterations"
-    )
-    cal.add_argument(
-        "--no-covariance", action="store_true", help="skip the Gauss-Newton covariance"
-    )
-    cal.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    add_worker_arguments(cal, "evaluate the groups of runs (Adam, Levenberg-Marquardt)")
-
-    syn = add["synth"]
-    syn.add_argument("config", help="synth config (TOML with a [synth] table)")
-    syn.add_argument("-o", "--output", required=True, help="record (HDF5) to write")
-    syn.add_argument("--seed", type=int, default=None, help="noise seed (overrides synth.seed)")
-    syn.add_argument(
-        "--noise", type=float, default=None, help="noise std / channel RMS (overrides synth.noise)"
-    )
-
-    rec = add["record"].add_subparsers(dest="record_verb", required=True, metavar="ACTION")
-    imp = rec.add_parser(
-        "import",
-        help="a tank's CSV files to a record: steady interval, zero, drift, low-pass, resampling",
-        description="Import a tank's CSV files described by a metadata TOML into a record "
-        "(docs/records.md, 'Importing a tank file').",
-    )
-    imp.add_argument("metadata", help="import metadata (TOML): model, channels, runs, processing")
-    imp.add_argument("-o", "--output", required=True, help="record (HDF5) to write")
-    chk = rec.add_parser("check", help="validate a record file (HDF5) against the schema")
-    chk.add_argument("record", help="record file (HDF5)")
-    for sub_parser in (imp, chk):
-        _common(sub_parser)
-    return p
+    return build_parser(__version__)
 
 
 def _enable_compilation_cache(jax) -> None:
@@ -239,12 +94,6 @@ def start_jax():
     return jax
 
 
-def _error_lines(err: BaseException) -> list[str]:
-    problems = getattr(err, "problems", None)
-    lines = list(problems) if problems else (str(err).splitlines() or [type(err).__name__])
-    return lines
-
-
 def _terminated(signum, frame):
     raise KeyboardInterrupt
 
@@ -269,67 +118,15 @@ def main(argv=None) -> int:
 
 
 def _main(args, argv) -> int:
-    debug = getattr(args, "debug", False)
-    from vivjax.errors import RunError, UserError
+    from vivjax._exit import exit_status
 
-    try:
+    def call():
         start_jax()
-        module, _, name = args.handler.partition(":")
-        handler = getattr(importlib.import_module(module), name)
-        return int(handler(args) or 0)
-    except KeyboardInterrupt:
-        if debug:
-            raise
-        print("vivjax: interrupted", file=sys.stderr)
-        return 130
-    except UserError as err:
-        if debug:
-            raise
-        kind = "config error: " if type(err).__name__.endswith("ConfigError") else ""
-        for line in _error_lines(err):
-            print(f"vivjax: {kind}{line}", file=sys.stderr)
-        return 2
-    except RunError as err:
-        if debug:
-            raise
-        for line in _error_lines(err):
-            print(f"vivjax: {line}", file=sys.stderr)
-        if argv is None and isinstance(err, OSError):
-            # A failed HDF5 write leaves a file handle that the library cannot close, and
-            # its clean-up at interpreter exit would crash the process: end it here. The
-            # partial file on disk is as its last complete write left it.
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(1)
-        return 1
-    except OSError as err:
-        if debug:
-            raise
-        if err.errno == errno.ENOSPC:
-            what = f" writing {err.filename}" if err.filename else ""
-            print(
-                f"vivjax: no space left on the device{what}; free some space and rerun "
-                "(a dynamic run continues with --resume)",
-                file=sys.stderr,
-            )
-        else:
-            print(f"vivjax: {err}", file=sys.stderr)
-        return 1
-    except MemoryError:
-        if debug:
-            raise
-        print("vivjax: out of memory; use fewer segments, outputs or cases", file=sys.stderr)
-        return 1
-    except Exception as err:  # noqa: BLE001 - the last line of defence: one line, no traceback
-        if debug:
-            raise
-        first = str(err).splitlines()[0] if str(err) else ""
-        print(
-            f"vivjax: internal error: {type(err).__name__}: {first}"
-            " (rerun with --debug for the traceback)",
-            file=sys.stderr,
-        )
-        return 1
+        return args.handler(args)
+
+    return exit_status(
+        call, debug=getattr(args, "debug", False), process=True, hard_exit=argv is None
+    )
 
 
 if __name__ == "__main__":

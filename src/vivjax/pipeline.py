@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vivjax._precision import require_x64
+from vivjax.interrupts import Interrupted
 from vivjax.io.build import build_model, initial_positions, input_files
 from vivjax.io.config import Config
 from vivjax.io.files import file_digests
@@ -131,13 +132,9 @@ class _ChunkWriter:
         self._pool.shutdown(wait=True)
 
 
-class RunInterrupted(Exception):  # noqa: N818 - a request, not an error
-    """A run stopped on request (Ctrl-C, SIGTERM) after a chunk was written."""
-
-    def __init__(self, time: float, partial: Path):
-        super().__init__(f"stopped at t = {time:g} s; the partial result is {partial}")
-        self.time = time
-        self.partial = partial
+#: A run stopped on request (Ctrl-C, SIGTERM) after a chunk was written:
+#: :class:`vivjax.interrupts.Interrupted` (``time``, ``partial``).
+RunInterrupted = Interrupted
 
 
 def _soil_columns(soil) -> jnp.ndarray:
@@ -232,7 +229,7 @@ def run_dynamics(
         background.submit(write, times, states, count["steps"])
         if stop is not None and stop() and count["outputs"] < n_total:
             background.wait()
-            raise RunInterrupted(float(times[-1]), writer.partial)
+            raise RunInterrupted.of_run(float(times[-1]), writer.partial)
 
     try:
         if done < n_total:

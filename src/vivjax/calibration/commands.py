@@ -1,51 +1,46 @@
-"""Command-line entry points: ``vivjax calibrate`` and ``vivjax synth``.
+"""``vivjax calibrate`` and ``vivjax synth`` as functions.
 
-:mod:`vivjax.cli` builds the argument parser (it imports no JAX at start-up) and calls
-:func:`calibrate_from_args` or :func:`synth_from_args`; :func:`calibrate_main` and
-:func:`synth_main` are the same steps for scripts. Each returns a process exit status: 0
-success, 1 the computation failed (a fit stopped on a non-finite loss, a synthetic run's
-solve ran out of steps), 2 a config, record or option problem, 130 a fit stopped by
-Ctrl-C or SIGTERM (after its iteration in progress; the checkpoint resumes it). The
-output goes through :func:`vivjax.io.files.claim_output` (not an input: the config, the
-records, the table files it names; locked while the command runs). Every
-problem is printed to stderr as one line ``vivjax: ...``, all of them at once, and nothing
-is computed when there is one. Global JAX settings are left alone: the caller turns
-float64 on first.
+:func:`calibrate_command` and :func:`synth_command` do the work and raise what goes wrong:
+:class:`vivjax.errors.UserError` for a config, record or option problem (every problem at
+once, nothing computed), :class:`vivjax.errors.RunError` for a failed computation (a fit
+stopped on a non-finite loss, after its output is written; a synthetic run's solve ran
+out of steps), :class:`vivjax.interrupts.Interrupted` for a fit stopped by Ctrl-C or
+SIGTERM (after its iteration in progress; the checkpoint resumes it, ``resume`` holds the
+command). The command line (:mod:`vivjax._cli.calibrate`, :mod:`vivjax._cli.synth`) calls
+them; :func:`calibrate_main` and :func:`synth_main` are the same for scripts, with the exit
+status of :func:`vivjax._exit.exit_status` (0, 1, 2, 130; each problem one ``vivjax:`` line
+on stderr). The output goes through :func:`vivjax.io.files.claim_output` (not an input:
+the config, the records, the table files it names; locked while the command runs).
+Global JAX settings are left alone: the caller turns float64 on first.
 
 Imports the rest of :mod:`vivjax.calibration` (it is the last module of the package).
 """
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from vivjax._exit import exit_status
 from vivjax.calibration.bootstrap import bootstrap_uncertainty
 from vivjax.calibration.config import CalibrationConfigError, load_calibration_config
 from vivjax.calibration.covariance import fit_uncertainty, per_key
 from vivjax.calibration.noise import WARNING, noise_check
-from vivjax.calibration.optimise import DASK_METHODS, FitInterrupted, fit
+from vivjax.calibration.optimise import DASK_METHODS, fit
 from vivjax.calibration.output import plot_fit, plots_folder, write_fit
 from vivjax.calibration.problem import build_problem
 from vivjax.calibration.synth import load_synth_config, synthesize_record
-from vivjax.interrupts import StopRequest
+from vivjax.errors import RunError, UserError
+from vivjax.interrupts import Interrupted, StopRequest
 from vivjax.io.files import OutputError, check_output, claim_output, named_files
-from vivjax.io.records import RecordError, write_record
+from vivjax.io.records import write_record
 from vivjax.io.schema import ConfigError
-from vivjax.solvers.simulate import SimulationError
 from vivjax.workers import option_lines
 
-__all__ = ["calibrate_from_args", "calibrate_main", "synth_from_args", "synth_main"]
-
-
-def _report(err: Exception) -> None:
-    """Every line of an error, each as ``vivjax: <line>`` on stderr."""
-    for line in str(err).splitlines():
-        print(f"vivjax: {line}", file=sys.stderr)
+__all__ = ["calibrate_command", "calibrate_main", "synth_command", "synth_main"]
 
 
 def _shown(value: float, sd: float, uncertainty, identified: bool) -> str:
@@ -64,24 +59,20 @@ def _folder_problem(what: str, path: Path) -> list[str]:
     return []
 
 
+@contextlib.contextmanager
 def _claim(output: Path, inputs: list, checkpoint: Path | None = None):
-    """(an ExitStack holding the output's claim, None), or (None, the OutputError)."""
-    stack = contextlib.ExitStack()
-    try:
-        stack.enter_context(claim_output(output, inputs))
+    """The output's claim (:func:`claim_output`), the checkpoint checked too."""
+    with claim_output(output, inputs) as out:
         if checkpoint is not None:
             if checkpoint.resolve() == output.resolve():
                 raise OutputError(
                     f"--checkpoint {str(checkpoint)!r}: is the output file (-o); give another name"
                 )
             check_output(checkpoint, inputs, "--checkpoint")
-    except OutputError as err:
-        stack.close()
-        return None, err
-    return stack, None
+        yield out
 
 
-def calibrate_main(
+def calibrate_command(
     config: str | Path,
     output: str | Path,
     *,
@@ -94,7 +85,7 @@ def calibrate_main(
     workers: int | None = None,
     scheduler: str | None = None,
 ) -> int:
-    """``vivjax calibrate CONFIG -o OUTPUT``: fit, then write the fitted tables.
+    """``vivjax calibrate CONFIG -o OUTPUT``: fit, then write the fitted tables; 0 or raises.
 
     **Arguments:** `config` the calibration config (TOML or YAML); `output` the fitted-table
     HDF5 file (its folder must exist); `checkpoint` checkpoint file (default ``OUTPUT`` with
@@ -106,16 +97,16 @@ def calibrate_main(
     worker processes or on the cluster of that scheduler address
     (:mod:`vivjax.calibration.distributed`; the fit is the same to the last bit).
 
-    **Returns:** the exit status (0 fitted, 1 stopped on a non-finite loss, 2 bad config,
-    record or option: every problem is printed and no fit starts; 130 stopped by Ctrl-C
-    or SIGTERM after an iteration, the checkpoint written and no output).
+    **Raises:** :class:`vivjax.errors.UserError` for a bad config, record or option (every
+    problem at once, no fit started); :class:`vivjax.errors.RunError` for a fit stopped on
+    a non-finite loss (its output written); :class:`vivjax.interrupts.Interrupted` when
+    Ctrl-C or SIGTERM stops it after an iteration (the checkpoint written, no output).
     """
     output = Path(output)
     ckpt = Path(checkpoint) if checkpoint else output.with_suffix(".checkpoint.h5")
     problems = option_lines(workers, scheduler)
     if problems:  # before anything is read
-        _report(CalibrationConfigError(problems, str(config)))
-        return 2
+        raise UserError("\n".join(problems))
     problems = _folder_problem("output", output)
     if ckpt.parent != output.parent:
         problems += _folder_problem("checkpoint", ckpt)
@@ -133,15 +124,10 @@ def calibrate_main(
                 f"{', '.join(DASK_METHODS)} (L-BFGS evaluates the loss inside its line search)"
             )
     if problems:
-        _report(CalibrationConfigError(problems, str(config)))
-        return 2
+        raise CalibrationConfigError(problems, str(config))
     inputs = [config, *cfg.records, *named_files(cfg.hydrodynamics, cfg.base_dir)]
-    claim, err = _claim(output, inputs, ckpt)
-    if err is not None:
-        _report(err)
-        return 2
     where = {"workers": workers, "scheduler": scheduler}
-    with claim:
+    with _claim(output, inputs, ckpt):
         return _calibrate(
             cfg,
             config,
@@ -161,11 +147,7 @@ def _calibrate(
     cfg, config, output, ckpt, checkpoint, resume, plots, iterations, covariance, progress, where
 ) -> int:
     """The fit and its outputs, once the output is claimed."""
-    try:
-        problem = build_problem(cfg)
-    except (ConfigError, RecordError) as err:
-        _report(err)
-        return 2
+    problem = build_problem(cfg)
     try:
         with StopRequest("the current iteration") as stop:
             result = fit(
@@ -177,19 +159,14 @@ def _calibrate(
                 stop=stop,
                 **where,
             )
-    except ConfigError as err:  # a checkpoint of another fit
-        _report(err)
-        return 2
-    except FitInterrupted as err:
+    except Interrupted as err:
         again = "".join(f" --{k} {v}" for k, v in where.items() if v is not None)
-        _report(
-            RuntimeError(
-                f"{err}; continue with: vivjax calibrate {config} -o {output} --resume"
-                + (f" --checkpoint {ckpt}" if checkpoint else "")
-                + again
-            )
+        err.resume = (
+            f"vivjax calibrate {config} -o {output} --resume"
+            + (f" --checkpoint {ckpt}" if checkpoint else "")
+            + again
         )
-        return 130
+        raise
     status = 1 if result.failed or not np.isfinite(result.loss_history[-1]) else 0
     uncertainty = None
     if covariance and status == 0:
@@ -207,8 +184,6 @@ def _calibrate(
     folder = plots_folder(cfg, output, plots)
     if folder is not None:
         plot_fit(folder, problem, result)
-    if status:
-        _report(RuntimeError(result.message))
     h = result.loss_history
     print(f"{result.message.splitlines()[0]}; loss {h[0]:.4e} -> {h[-1]:.4e}")
     if boot is not None:
@@ -236,23 +211,35 @@ def _calibrate(
         )
         print(f"  {key}: {shown}")
     print(f"wrote {output}" + (f" and plots in {folder}" if folder is not None else ""))
-    return status
+    if status:
+        raise RunError(result.message)
+    return 0
 
 
-def synth_main(
+def calibrate_main(config: str | Path, output: str | Path, **options) -> int:
+    """:func:`calibrate_command` (the same arguments) with its exit status: 0 fitted, 1
+    stopped on a non-finite loss (the output written), 2 bad config, record or option
+    (every problem printed, no fit started), 130 stopped by Ctrl-C or SIGTERM after an
+    iteration (the checkpoint written, no output); each problem one ``vivjax:`` line on
+    stderr (:func:`vivjax._exit.exit_status`)."""
+    return exit_status(lambda: calibrate_command(config, output, **options))
+
+
+def synth_command(
     config: str | Path,
     output: str | Path,
     *,
     seed: int | None = None,
     noise: float | None = None,
 ) -> int:
-    """``vivjax synth SYNTH.toml -o RECORD.h5 [--seed N] [--noise X]``.
+    """``vivjax synth SYNTH.toml -o RECORD.h5 [--seed N] [--noise X]``; 0 or raises.
 
     Simulates the runs of the synth config (``[synth]``, see
     :mod:`vivjax.calibration.synth`) with its true coefficients, adds Gaussian noise of
     ``noise`` times each channel's RMS from the PRNG ``seed`` (both override the config),
-    and writes a record. **Returns:** 0; 1 when a run's solve fails; 2 for a bad config or
-    option (every problem printed).
+    and writes a record. **Raises:** :class:`vivjax.errors.UserError` for a bad config or
+    option (every problem at once); :class:`vivjax.errors.RunError` when a run's solve
+    fails.
     """
     output = Path(output)
     problems = _folder_problem("output", output)
@@ -261,46 +248,17 @@ def synth_main(
     except ConfigError as err:
         problems += err.problems
     if problems:
-        _report(CalibrationConfigError(problems, str(config)))
-        return 2
-    claim, err = _claim(output, [config, *named_files(synth.get("hydrodynamics"), base_dir)])
-    if err is not None:
-        _report(err)
-        return 2
-    with claim:
-        try:
-            record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
-            write_record(output, record)
-        except (ConfigError, RecordError) as err:
-            _report(err)
-            return 2
-        except SimulationError as err:
-            _report(err)
-            return 1
+        raise CalibrationConfigError(problems, str(config))
+    with _claim(output, [config, *named_files(synth.get("hydrodynamics"), base_dir)]):
+        record = synthesize_record(synth, base_dir, seed=seed, noise=noise)
+        write_record(output, record)
     what = f"dof {record.model.dof}" if record.kind == "rigid_cylinder" else record.kind
     print(f"wrote {output}: {len(record.runs)} runs, {what}")
     return 0
 
 
-def calibrate_from_args(args: argparse.Namespace) -> int:
-    """:func:`calibrate_main` with the options of ``vivjax calibrate`` (``config``,
-    ``output``, ``checkpoint``, ``resume``, ``plots``, ``iterations``, ``no_covariance``,
-    ``no_progress``, ``workers``, ``scheduler``)."""
-    return calibrate_main(
-        args.config,
-        args.output,
-        checkpoint=args.checkpoint,
-        resume=args.resume,
-        plots=args.plots,
-        iterations=args.iterations,
-        covariance=not args.no_covariance,
-        progress=False if args.no_progress else None,
-        workers=getattr(args, "workers", None),
-        scheduler=getattr(args, "scheduler", None),
-    )
-
-
-def synth_from_args(args: argparse.Namespace) -> int:
-    """:func:`synth_main` with the options of ``vivjax synth`` (``config``, ``output``,
-    ``seed``, ``noise``)."""
-    return synth_main(args.config, args.output, seed=args.seed, noise=args.noise)
+def synth_main(config: str | Path, output: str | Path, **options) -> int:
+    """:func:`synth_command` (the same arguments) with its exit status: 0 written; 1 when a
+    run's solve fails; 2 for a bad config or option (every problem printed;
+    :func:`vivjax._exit.exit_status`)."""
+    return exit_status(lambda: synth_command(config, output, **options))

@@ -52,6 +52,7 @@ from vivjax.calibration.problem import (
     theta_residuals,
     total_loss,
 )
+from vivjax.interrupts import Interrupted
 from vivjax.io.files import array_digest, durable_write
 from vivjax.progress import progress_bar
 from vivjax.workers import dask_client
@@ -86,14 +87,10 @@ class FitResult:
     failed: bool = False
 
 
-class FitInterrupted(RuntimeError):
-    """A fit stopped on request (Ctrl-C, SIGTERM) after an iteration; its state is in the
-    checkpoint (when there is one), so ``resume`` continues it to the uninterrupted result."""
-
-    def __init__(self, checkpoint: Path | None, done: int, total: int):
-        self.checkpoint, self.done, self.total = checkpoint, done, total
-        where = f"the checkpoint is {checkpoint}" if checkpoint else "no checkpoint was kept"
-        super().__init__(f"fit stopped after iteration {done} of {total}; {where}")
+#: A fit stopped on request (Ctrl-C, SIGTERM) after an iteration; its state is in the
+#: checkpoint (when there is one), so ``resume`` continues it to the uninterrupted result:
+#: :class:`vivjax.interrupts.Interrupted` (``checkpoint``, ``done``, ``total``).
+FitInterrupted = Interrupted
 
 
 #: Methods that minimise the sum of squares as such (optimistix), not through its gradient.
@@ -511,7 +508,7 @@ def _fit_optax(problem, ckpt, resume, progress, n_iter, stop, opt, step, final) 
             bar.close()
             if ckpt is not None:
                 save_checkpoint(ckpt, fingerprint, theta, opt_state, history, done)
-            raise FitInterrupted(ckpt, done, n_iter)
+            raise FitInterrupted.of_fit(ckpt, done, n_iter)
     bar.close()
     # after a failure theta is the one the last step evaluated: its loss is known
     last = value if failed else float(final(theta))
@@ -598,7 +595,7 @@ def _fit_least_squares(
         if stop is not None and done < n_iter and stop():
             bar.close()
             save()
-            raise FitInterrupted(ckpt, done, n_iter)
+            raise FitInterrupted.of_fit(ckpt, done, n_iter)
     bar.close()
     if history:
         final = history[-1]

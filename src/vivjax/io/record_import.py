@@ -44,11 +44,9 @@ modules and :mod:`vivjax.errors`.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import hashlib
 import math
-import sys
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -56,7 +54,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from vivjax.io.files import OutputError, claim_output
+from vivjax.io.files import claim_output
 from vivjax.io.records import (
     _FLEX,
     _KINDS,
@@ -1052,30 +1050,32 @@ def _record(cfg: dict, positions: dict, runs: list[Run]) -> Record:
 
 
 def import_main(metadata: str | Path, output: str | Path) -> int:
-    """``vivjax record import META.toml -o RECORD.h5``: 0, or 2 with every problem on
-    stderr as ``vivjax: ...`` lines."""
-    try:
+    """``vivjax record import META.toml -o RECORD.h5`` for scripts: 0, or 2 with every
+    problem on stderr as ``vivjax: ...`` lines (:func:`vivjax._exit.exit_status`)."""
+    from vivjax._exit import exit_status
+
+    def run() -> None:
         record = import_record(metadata, output, verbose=True)
-    except (ConfigError, OutputError, RecordError) as err:
-        for line in getattr(err, "problems", None) or str(err).splitlines():
-            print(f"vivjax: {line}", file=sys.stderr)
-        return 2
-    print(f"wrote {output}: {len(record.runs)} runs, {record.kind}")
-    return 0
+        print(f"wrote {output}: {len(record.runs)} runs, {record.kind}")
+
+    return exit_status(run)
+
+
+def check_record(path: str | Path) -> None:
+    """``vivjax record check RECORD.h5``: nothing when the record is valid, else
+    :class:`RecordError` with every problem (its first line names the file)."""
+    problems = validate_record(path)
+    if problems:
+        raise RecordError(path, problems)
 
 
 def check_main(path: str | Path) -> int:
-    """``vivjax record check RECORD.h5``: 0 when valid, else 2 with every problem."""
-    problems = validate_record(path)
-    for line in problems:
-        print(f"vivjax: {path}: {line}", file=sys.stderr)
-    if not problems:
+    """:func:`check_record` for scripts: 0 when valid (a line saying so), else 2 with every
+    problem on stderr (:func:`vivjax._exit.exit_status`)."""
+    from vivjax._exit import exit_status
+
+    def run() -> None:
+        check_record(path)
         print(f"{path}: a valid record")
-    return 2 if problems else 0
 
-
-def record_from_args(args: argparse.Namespace) -> int:
-    """The handler of ``vivjax record`` (``import``, ``check``)."""
-    if args.record_verb == "import":
-        return import_main(args.metadata, args.output)
-    return check_main(args.record)
+    return exit_status(run)

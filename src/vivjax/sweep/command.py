@@ -1,22 +1,19 @@
 """``vivjax sweep SWEEP.toml [-o OUT.sweep.h5] [--resume] [--workers N | --scheduler ADDR]``.
 
-The CLI wires it in as it does ``calibrate``::
-
-    from vivjax.sweep import command
-    p = subparsers.add_parser("sweep", help=command.SWEEP_HELP)
-    command.add_sweep_arguments(p)  # the CLI adds --debug to every verb
-    p.set_defaults(handler=command.sweep_from_args)
-
-:func:`sweep_from_args` reads ``args.config``, ``args.output`` (default
-``<config stem>.sweep.h5`` in the current folder), ``args.resume``, ``args.workers``,
-``args.scheduler``, ``args.no_progress``, ``args.debug`` (and ``args.no_plots`` when
-present). It returns the exit status: 0 done, 1 a failed computation or file error,
-2 a config or option problem (one line each, nothing run), 130 stopped by SIGINT or
-SIGTERM (the partial file kept; the message says how to resume). ``--workers`` is at
-most the machine's CPU count; ``--scheduler`` is ``tcp://HOST:PORT`` or ``HOST:PORT``.
-The output goes through :func:`vivjax.io.files.claim_output` (not the sweep config, the
-base config or a table file it names). The caller turns float64 on first. After the sweep
-it writes the response curves into ``<output stem>_plots/``.
+The command line's verb is :mod:`vivjax._cli.sweep`: its arguments are
+:func:`add_sweep_arguments` and it calls :func:`sweep_command`, which reads
+``args.config``, ``args.output`` (default ``<config stem>.sweep.h5`` in the current
+folder), ``args.resume``, ``args.workers``, ``args.scheduler``, ``args.no_progress`` (and
+``args.no_plots`` when present), runs the sweep, prints its summary and raises what goes
+wrong: :class:`vivjax.errors.UserError` for a config or option problem (one line each,
+nothing run), :class:`vivjax.errors.RunError` or ``OSError`` for a failed computation or
+file, :class:`vivjax.interrupts.Interrupted` when SIGINT or SIGTERM stops it (the partial
+file kept; ``resume`` holds the command that continues it). :func:`sweep_from_args` is the
+same with the exit status of :func:`vivjax._exit.exit_status` (0, 1, 2, 130), for scripts.
+``--workers`` is at most the machine's CPU count; ``--scheduler`` is ``tcp://HOST:PORT``
+or ``HOST:PORT``. The output goes through :func:`vivjax.io.files.claim_output` (not the
+sweep config, the base config or a table file it names). The caller turns float64 on
+first. After the sweep it writes the response curves into ``<output stem>_plots/``.
 
 May import :mod:`vivjax.errors`, :mod:`vivjax.workers`, :mod:`vivjax.io` and
 :mod:`vivjax.sweep`.
@@ -25,7 +22,6 @@ May import :mod:`vivjax.errors`, :mod:`vivjax.workers`, :mod:`vivjax.io` and
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from vivjax.workers import (  # noqa: F401  (option_problems: a name of this module too)
@@ -59,27 +55,19 @@ def plots_folder(output: Path) -> Path:
     return output.with_name(output.stem + "_plots")
 
 
-def _err(line: str) -> None:
-    print(f"vivjax: {line}", file=sys.stderr)
-
-
-def sweep_from_args(args: argparse.Namespace) -> int:
-    """Run ``vivjax sweep`` from parsed arguments (module docstring); the exit status."""
-    from vivjax.sweep import distributed
-
-    debug = bool(getattr(args, "debug", False))
-    problems = option_lines(args.workers, args.scheduler, distributed.dask_available)
-    for line in problems:
-        _err(line)
-    if problems:
-        return 2
-    from vivjax.errors import RunError, UserError
+def sweep_command(args: argparse.Namespace) -> int:
+    """Run ``vivjax sweep`` from parsed arguments (module docstring); 0, or raises."""
+    from vivjax.errors import UserError
+    from vivjax.interrupts import Interrupted
     from vivjax.io.build import input_files
-    from vivjax.io.config import ConfigError
     from vivjax.io.files import claim_output
+    from vivjax.sweep import distributed
     from vivjax.sweep.config import load_sweep
-    from vivjax.sweep.run import SweepInterrupted, run_sweep
+    from vivjax.sweep.run import run_sweep
 
+    problems = option_lines(args.workers, args.scheduler, distributed.dask_available)
+    if problems:
+        raise UserError("\n".join(problems))
     output = Path(args.output) if args.output else default_output(args.config)
     try:
         sweep = load_sweep(args.config)
@@ -103,33 +91,14 @@ def sweep_from_args(args: argparse.Namespace) -> int:
                 case_results_folder(output),
                 progress=False if args.no_progress else None,
             )
-    except ConfigError as err:
-        if debug:
-            raise
-        for line in err.problems:
-            _err(f"config error: {line}")
-        return 2
-    except UserError as err:  # a partial file that cannot be resumed, an output path
-        if debug:
-            raise
-        _err(str(err))
-        return 2
-    except SweepInterrupted as err:
-        _err(f"{err}; resume with: vivjax sweep {args.config} -o {output} --resume")
-        return 130
+    except Interrupted as err:
+        err.resume = f"vivjax sweep {args.config} -o {output} --resume"
+        raise
     except KeyboardInterrupt:  # SIGINT or SIGTERM before the first chunk (vivjax.cli)
-        if debug:
-            raise
-        _err(
+        raise Interrupted(
             f"interrupted while preparing the sweep, before its first chunk; {output} was "
             "not written (run the same command again)"
-        )
-        return 130
-    except (RunError, OSError) as err:
-        if debug:
-            raise
-        _err(str(err))
-        return 1
+        ) from None
     rate = outcome.n_cases / outcome.wall if outcome.wall > 0 else float("nan")
     print(
         f"sweep: {outcome.n_cases} cases in {outcome.n_chunks} chunks of "
@@ -151,3 +120,12 @@ def sweep_from_args(args: argparse.Namespace) -> int:
         written = plot_sweep(output, plots_folder(output))
         print(f"plots written to {plots_folder(output)}/ ({len(written)} files)")
     return 0
+
+
+def sweep_from_args(args: argparse.Namespace) -> int:
+    """:func:`sweep_command` with its exit status (0 done, 1 a failed computation or
+    file, 2 a config or option problem, 130 stopped), each problem one ``vivjax:`` line
+    on stderr (:func:`vivjax._exit.exit_status`; ``args.debug`` raises instead)."""
+    from vivjax._exit import exit_status
+
+    return exit_status(lambda: sweep_command(args), debug=bool(getattr(args, "debug", False)))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vivjax._precision import require_x64
-from vivjax.interrupts import StopRequest
+from vivjax.interrupts import Interrupted, StopRequest
 from vivjax.progress import progress_bar
 from vivjax.sweep.chunks import (  # noqa: F401  (Plan, make_plan, run_chunk: public here too)
     PLAN_PROGRESS_CASES,
@@ -27,15 +27,9 @@ from vivjax.sweep.chunks import (  # noqa: F401  (Plan, make_plan, run_chunk: pu
 )
 from vivjax.sweep.config import Sweep, check_chunk_memory
 
-
-class SweepInterrupted(RuntimeError):
-    """A sweep stopped (SIGINT) after writing the chunks done so far to the partial folder."""
-
-    def __init__(self, partial: Path, done: int, total: int):
-        self.partial, self.done, self.total = Path(partial), done, total
-        super().__init__(
-            f"sweep stopped after {done} of {total} chunks; the results so far are in {partial}"
-        )
+#: A sweep stopped (SIGINT, SIGTERM) after writing the chunks done so far to the partial
+#: folder: :class:`vivjax.interrupts.Interrupted` (``partial``, ``done``, ``total``).
+SweepInterrupted = Interrupted
 
 
 @dataclass
@@ -114,7 +108,7 @@ def run_sweep(
         bar.close()
         done = len(writer.done_chunks())
         writer.abandon()
-        raise SweepInterrupted(writer.partial, done, sweep.n_chunks) from None
+        raise SweepInterrupted.of_sweep(writer.partial, done, sweep.n_chunks) from None
     except BaseException:
         bar.close()
         writer.abandon()

@@ -1,6 +1,7 @@
-"""``vivjax viv CONFIG [--fatigue FATIGUE] [-o VIV.h5]``: the prediction, its file, its summary.
+"""What ``vivjax viv`` writes and prints: the prediction's file and its summary.
 
-The model config is that of ``vivjax run``: statics, the wet modes, then
+The command itself is :mod:`vivjax._cli.viv`. The model config is that of ``vivjax run``:
+statics, the wet modes, then
 :func:`vivjax.viv.predict.predict_viv` with the config's response lift model's
 ``excitation`` table (the built-in ``"synthetic"`` for any other lift model) and the
 fatigue config of ``vivjax post``. The modal structural damping ratio is ``--damping-ratio``,
@@ -16,8 +17,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-
-from vivjax.io.config import ConfigError
 
 UNITS = {
     "frequency": ("Hz", "response frequency of the mode (added mass at its amplitude)"),
@@ -459,82 +458,3 @@ def config_profiles(config, model):
             p["name"] or (f"scale {p['scale']:g}" if p["scale"] is not None else f"profile {i}")
         )
     return currents, prob, names
-
-
-def _config_damping(config) -> float | None:
-    damping = config.data.get("riser", {}).get("damping")
-    value = damping.get("modal") if isinstance(damping, dict) else None
-    return float(value) if isinstance(value, int | float) else None
-
-
-def viv_from_args(args) -> int:
-    """``vivjax viv CONFIG [--fatigue F] [-o OUT] [--competition C] [--damping-ratio Z]``."""
-    from vivjax import pipeline
-    from vivjax.commands import _config
-    from vivjax.io.build import input_files
-    from vivjax.io.files import claim_output
-    from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.post.stresses import WallChangesError
-    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
-
-    config_path, config = _config(args)
-    fatigue = load_fatigue_config(args.fatigue) if args.fatigue else None
-    zeta = args.damping_ratio
-    if zeta is None:
-        zeta = _config_damping(config)
-    if zeta is None:
-        zeta = DEFAULT_DAMPING_RATIO
-    if not (math.isfinite(zeta) and 0 <= zeta < 1):
-        raise ConfigError(f"--damping-ratio = {zeta:g}: must be at least 0 and below 1")
-    stem = Path(config_path).stem
-    out = Path(args.output) if args.output else Path(stem + ".viv.h5")
-    inputs = [config.source, *input_files(config), args.fatigue]
-    with claim_output(out, inputs) as out:
-        outcome = pipeline.run_statics(config)
-        if config.data["viv"]["profiles"]:
-            from vivjax.viv.profiles import predict_viv_profiles
-
-            currents, prob, names = config_profiles(config, outcome.model)
-            try:
-                sweep = predict_viv_profiles(
-                    outcome.model,
-                    outcome.solution.position,
-                    currents,
-                    prob,
-                    names=names,
-                    structural_damping_ratio=zeta,
-                    fatigue=fatigue,
-                    competition=args.competition,
-                )
-            except WallChangesError as err:
-                raise ConfigError(f"riser.zones: {err}") from None
-            cur = config.data["environment"]["current"]
-            still = cur["profile"] == "none" or cur["ramp"] > 0
-            sweep.settings["statics"] = (
-                "still water (the current is ramped: the statics are at t = 0)"
-                if still
-                else "with the config's current (environment.current.ramp = 0)"
-            )
-            write_viv_profiles(out, sweep, config.text)
-            print(
-                f"static state and wet modes, shared by every profile: {sweep.settings['statics']}"
-            )
-            for line in profiles_summary_lines(sweep):
-                print(line)
-            print(f"prediction over {len(names)} current profile(s) written to {out}")
-            return 0
-        try:
-            pred = predict_viv(
-                outcome.model,
-                outcome.solution.position,
-                structural_damping_ratio=zeta,
-                fatigue=fatigue,
-                competition=args.competition,
-            )
-        except WallChangesError as err:
-            raise ConfigError(f"riser.zones: {err}") from None
-        write_viv(out, pred, config.text)
-    for line in summary_lines(pred):
-        print(line)
-    print(f"prediction written to {out}")
-    return 0
