@@ -163,8 +163,8 @@ def test_bad_worker_options_are_one_line_each(tmp_path, capsys, monkeypatch):
     lbfgs.write_text(config_text("lbfgs"))
     assert main(["calibrate", str(lbfgs), "-o", str(out), "--workers", "1"]) == 2
     assert capsys.readouterr().err.splitlines() == [
-        "vivjax: calibration.optimizer.method = 'lbfgs': --workers needs one of adam, "
-        "levenberg_marquardt (L-BFGS evaluates the loss inside its line search)"
+        "vivjax: config error: calibration.optimizer.method = 'lbfgs': --workers needs one of "
+        "adam, levenberg_marquardt (L-BFGS evaluates the loss inside its line search)"
     ]
     monkeypatch.setattr("vivjax.workers.dask_available", lambda: False)
     assert main(["calibrate", str(cfg), "-o", str(out), "--workers", "1"]) == 2
