@@ -384,7 +384,9 @@ def test_fitted_table_axis_needs_the_response_lift_model(tmp_path):
     rc, err = cli("calibrate", cal, "-o", tmp_path / "fit.h5")
     assert rc == 2 and "Traceback" not in err and "internal error" not in err
     (line,) = [x for x in err.splitlines() if "amplitude_ratio" in x]
-    assert line.startswith("vivjax: calibration.parameters.drag_normal: the table has axes")
+    assert line.startswith(
+        "vivjax: config error: calibration.parameters.drag_normal: the table has axes"
+    )
     assert "calibration.hydrodynamics.lift_model.model = \"response\", it is 'none'" in line
     ok = cal.read_text() + '[calibration.hydrodynamics.lift_model]\nmodel = "response"\n'
     cal.write_text(ok)
