@@ -176,3 +176,20 @@ def test_synth_main_refuses_its_own_config_as_output(tmp_path, capsys, no_fit):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "is an input of this command" in err[0], err
     assert _digest(cfg) == before
+
+
+def test_calibrate_refuses_a_plots_folder_that_is_an_input(tmp_path, capsys, no_fit):
+    """``--plots`` onto the record is refused before the fit (the plots are written after
+    it), one line naming the option."""
+    record = tmp_path / "forced.h5"
+    shutil.copy(RIGID / "forced.h5", record)
+    cfg = tmp_path / "cal.toml"
+    cfg.write_text((RIGID / "calibrate_forced.toml").read_text())
+    before = _digest(record)
+    capsys.readouterr()
+    assert (
+        main(["calibrate", str(cfg), "-o", str(tmp_path / "fit.h5"), "--plots", str(record)]) == 2
+    )
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"vivjax: --plots {str(record)!r}: is an input"), err
+    assert _digest(record) == before and not (tmp_path / "fit.h5").exists()

@@ -35,7 +35,13 @@ from vivjax.calibration.problem import build_problem
 from vivjax.calibration.synth import load_synth_config, synthesize_record
 from vivjax.errors import RunError, UserError
 from vivjax.interrupts import Interrupted, StopRequest
-from vivjax.io.files import OutputError, check_output, claim_output, named_files
+from vivjax.io.files import (
+    OutputError,
+    check_output,
+    check_output_folder,
+    claim_output,
+    named_files,
+)
 from vivjax.io.records import write_record
 from vivjax.io.schema import ConfigError
 from vivjax.workers import option_lines
@@ -60,8 +66,15 @@ def _folder_problem(what: str, path: Path) -> list[str]:
 
 
 @contextlib.contextmanager
-def _claim(output: Path, inputs: list, checkpoint: Path | None = None):
-    """The output's claim (:func:`claim_output`), the checkpoint checked too."""
+def _claim(
+    output: Path,
+    inputs: list,
+    checkpoint: Path | None = None,
+    plots: Path | None = None,
+    plots_option: str = "--plots",
+):
+    """The output's claim (:func:`claim_output`), the checkpoint and the folder of the
+    plots checked too (the folder is created with its parents when it is written)."""
     with claim_output(output, inputs) as out:
         if checkpoint is not None:
             if checkpoint.resolve() == output.resolve():
@@ -69,6 +82,8 @@ def _claim(output: Path, inputs: list, checkpoint: Path | None = None):
                     f"--checkpoint {str(checkpoint)!r}: is the output file (-o); give another name"
                 )
             check_output(checkpoint, inputs, "--checkpoint")
+        if plots is not None and plots.parent.is_dir():
+            check_output_folder(plots, [*inputs, output, checkpoint], plots_option)
         yield out
 
 
@@ -127,7 +142,8 @@ def calibrate_command(
         raise CalibrationConfigError(problems, str(config))
     inputs = [config, *cfg.records, *named_files(cfg.hydrodynamics, cfg.base_dir)]
     where = {"workers": workers, "scheduler": scheduler}
-    with _claim(output, inputs, ckpt):
+    plots_option = "--plots" if plots is not None else "calibration.plots"
+    with _claim(output, inputs, ckpt, plots_folder(cfg, output, plots), plots_option):
         return _calibrate(
             cfg,
             config,
