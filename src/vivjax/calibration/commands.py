@@ -83,7 +83,8 @@ def _claim(
                 )
             check_output(checkpoint, inputs, "--checkpoint")
         if plots is not None and plots.parent.is_dir():
-            check_output_folder(plots, [*inputs, output, checkpoint], plots_option)
+            written = [output] if checkpoint is None else [output, checkpoint]
+            check_output_folder(plots, [*inputs, *written], plots_option)
         yield out
 
 
