@@ -21,6 +21,7 @@ import contextlib
 import signal
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["Interrupted", "StopRequest"]
 
@@ -90,7 +91,7 @@ class StopRequest:
     def __init__(self, what: str = "the current step"):
         self.what = what
         self.requested = False
-        self._previous: dict[int, object] = {}
+        self._previous: dict[int, Any] = {}  # what signal.signal returned
 
     def _handle(self, signum, frame):
         if self.requested:

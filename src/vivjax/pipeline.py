@@ -7,7 +7,7 @@ call them as well as the ``vivjax`` command.
 from __future__ import annotations
 
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,11 +16,12 @@ import numpy as np
 
 from vivjax._precision import require_x64
 from vivjax.interrupts import Interrupted
-from vivjax.io.build import build_model, initial_positions, input_files
+from vivjax.io.build import SimulationSettings, build_model, initial_positions, input_files
 from vivjax.io.config import Config
 from vivjax.io.files import file_digests
 from vivjax.io.results import read_result
 from vivjax.io.results_file import ResultWriter, write_static_file
+from vivjax.model import Model
 from vivjax.physics.dynamics import State
 from vivjax.physics.structure import joint_arc_length
 from vivjax.post.quantities import batched_dynamic_results, static_results
@@ -31,8 +32,8 @@ from vivjax.solvers.statics import StaticSolution, solve_statics
 
 @dataclass
 class StaticsOutcome:
-    model: object
-    settings: object
+    model: Model
+    settings: SimulationSettings
     solution: StaticSolution
     results: dict
     arc: dict
@@ -103,7 +104,7 @@ class _ChunkWriter:
 
     def __init__(self, depth: int = 1):
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="vivjax-writer")
-        self._pending = []
+        self._pending: list[Future] = []
         self._depth = depth
         self._failed = False
 
@@ -273,6 +274,9 @@ def dynamics_summary(path, note: str = "") -> str:
     """The summary of a whole dynamic result file (also after a resumed run)."""
     r = read_result(path, ("reaction_top", "max_tensile_stress", "bending_moment"), check=False)
     t, q = r.time, r.dynamic
+    assert q is not None and t is not None  # read_result gives the quantities asked for
+    assert q.reaction_top is not None and q.max_tensile_stress is not None
+    assert q.bending_moment is not None
     top = np.linalg.norm(q.reaction_top, axis=-1).max()
     stress = q.max_tensile_stress.max()
     moment = q.bending_moment.max(initial=0.0)  # no joint: one segment

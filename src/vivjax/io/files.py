@@ -113,7 +113,7 @@ def _lock_path(output: Path) -> Path:
 @contextlib.contextmanager
 def claim_output(
     output: str | os.PathLike,
-    inputs: Iterable[str | os.PathLike] = (),
+    inputs: Iterable[str | os.PathLike | None] = (),
     option: str = "-o",
     *,
     folder: bool = False,
@@ -122,10 +122,10 @@ def claim_output(
     claim_output(out, inputs) as out: ...``.
 
     ``inputs`` is every file the command reads (the config, the record, result and table
-    files it names). A file output (:func:`check_output`) is refused when it is a folder,
-    one of the inputs, or in a folder that does not exist; a ``folder`` output
-    (:func:`check_output_folder`) when it is a file. The lock file ``OUTPUT.lock`` must not
-    be an input either (it is removed at the end). **Raises:** :class:`OutputError`.
+    files it names; None entries are skipped). A file output (:func:`check_output`) is
+    refused when it is a folder, one of the inputs, or in a folder that does not exist; a
+    ``folder`` output (:func:`check_output_folder`) when it is a file. The lock file
+    ``OUTPUT.lock`` must not be an input either (it is removed at the end). **Raises:** :class:`OutputError`.
     """
     inputs = [Path(p) for p in inputs if p is not None]
     check = check_output_folder if folder else check_output

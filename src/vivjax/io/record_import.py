@@ -64,6 +64,8 @@ from vivjax.io.records import (
     RecordError,
     Run,
     _check_tree,
+    _Dataset,
+    _Group,
     _tree_from_record,
     _write_tree,
     validate_record,
@@ -997,11 +999,16 @@ def import_record(metadata: str | Path, output: str | Path, *, verbose: bool = F
         root.attrs["provenance_tool"] = "vivjax record import"
         root.attrs["provenance_metadata"] = metadata.name
         root.attrs["provenance_metadata_sha256"] = hashlib.sha256(metadata.read_bytes()).hexdigest()
+        runs = root.members["runs"]
+        assert isinstance(runs, _Group)  # the tree of a Record has its runs group
         for result in results:
-            group = root.members["runs"].members[result.run.name]
+            group = runs.members[result.run.name]
+            assert isinstance(group, _Group)
             group.attrs.update({k: _h5_value(v) for k, v in result.attrs.items()})
             for name, extra in result.dataset_attrs.items():
-                group.members[name].attrs.update({k: _h5_value(v) for k, v in extra.items()})
+                member = group.members[name]
+                assert isinstance(member, _Dataset)
+                member.attrs.update({k: _h5_value(v) for k, v in extra.items()})
         problems = tree_problems + [
             f"{_toml_table(p)}: {m.replace('attribute', 'key')}" for p, m in _check_tree(root)
         ]
