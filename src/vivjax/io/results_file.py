@@ -29,6 +29,7 @@ import json
 import os
 import sys
 from pathlib import Path
+from typing import Literal, Self
 
 import h5py
 import numpy as np
@@ -81,7 +82,7 @@ def dataset_path(key: str, static: bool = False) -> str:
     return f"static/{path}" if static else path
 
 
-def put_dataset(g, name, data, units, long_name, dims=(), dtype=np.float64):
+def put_dataset(g, name, data, units, long_name, dims=(), dtype=np.float64) -> h5py.Dataset:
     """Create dataset ``name`` in ``g`` (``data`` as ``dtype``; None keeps its own) with its
     ``units`` and ``long_name`` and the dimension scales ``dims`` attached (None: none on
     that axis)."""
@@ -95,7 +96,7 @@ def put_dataset(g, name, data, units, long_name, dims=(), dtype=np.float64):
     return ds
 
 
-def put_scale(g, name, data, units, long_name, dtype=np.float64):
+def put_scale(g, name, data, units, long_name, dtype=np.float64) -> h5py.Dataset:
     """:func:`put_dataset` made an HDF5 dimension scale of its own name."""
     ds = put_dataset(g, name, data, units, long_name, dtype=dtype)
     ds.make_scale(name)
@@ -265,7 +266,7 @@ def finish_partial(tmp, path) -> None:
         fsync_path(Path(path).parent)
 
 
-def write_static_group(f, static, arc):
+def write_static_group(f, static, arc) -> None:
     """Write static results (dict from :func:`vivjax.results.static_results`) to /static."""
     root = f.require_group("static")
     scales = _write_axes(root, arc)
@@ -273,7 +274,7 @@ def write_static_group(f, static, arc):
         _create(root, key, static[key], scales)
 
 
-def write_modes_group(f, modes):
+def write_modes_group(f, modes) -> None:
     g = f.require_group("modes")
     idx = g.create_dataset("index", data=np.arange(1, modes.frequency.size + 1))
     _scale(idx, "mode_index", "1", "mode number, by ascending frequency")
@@ -293,7 +294,7 @@ def write_modes_group(f, modes):
         sh.dims[1].attach_scale(f["static/nodes/arc_length"])
 
 
-def write_static_file(path, config_text, arc, static, modes=None, *, config_format="toml"):
+def write_static_file(path, config_text, arc, static, modes=None, *, config_format="toml") -> None:
     """Write a statics (and optionally modes) result file atomically
     (:func:`vivjax.io.files.durable_write`); ``config_format``: that of ``config_text``."""
     path = Path(path)
@@ -519,7 +520,7 @@ class ResultWriter:
         self._laid_out = True
 
     @classmethod
-    def resume(cls, path, config_text, inputs=None):
+    def resume(cls, path, config_text, inputs=None) -> tuple[Self, dict | None]:
         """Reopen ``path``'s partial folder; returns (writer, checkpoint dict or None).
 
         **Raises:** :class:`ResumeError` when there is no partial folder, its header or
@@ -569,7 +570,7 @@ class ResultWriter:
         self.outputs = 0 if ck is None else ck["outputs"]
         return ck
 
-    def append(self, time, quantities, state=None, attrs=None):
+    def append(self, time, quantities, state=None, attrs=None) -> None:
         """Append one chunk of outputs and, with ``state`` = (position, velocity, lift) of
         the last output (and the soil states of a soil seabed as a fourth entry and the
         in-line VIV states as a fifth, None without them), the checkpoint after it;
@@ -614,7 +615,7 @@ class ResultWriter:
         self.incomplete = reason
         self.close()
 
-    def close(self):
+    def close(self) -> None:
         """Write the result file from the partial folder, rename it into place and remove
         the folder."""
         with _write_errors(
@@ -690,10 +691,10 @@ class ResultWriter:
         if self.incomplete is not None:
             f.attrs["incomplete"] = self.incomplete
 
-    def __enter__(self):
+    def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, exc_type, exc, tb):
+    def __exit__(self, exc_type, exc, tb) -> Literal[False]:
         if exc_type is None:
             self.close()
         return False

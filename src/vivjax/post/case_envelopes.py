@@ -13,6 +13,8 @@ is sqrt(sum_c P_c (A/D)_c^2).
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import numpy as np
 
@@ -47,7 +49,8 @@ def case_envelopes(case: CaseWindow, hot: dict) -> dict:
         "hoop_stress": hot["hoop"],
         "displacement": np.linalg.norm(r - ref, axis=-1),
     }
-    env = {
+    # per quantity its min/mean/max, plus "_vm_max": (value, arc length, time)
+    env: dict[str, Any] = {
         k: dict(min=x.min(axis=0), mean=x.mean(axis=0), max=x.max(axis=0))
         for k, x in series.items()
     }

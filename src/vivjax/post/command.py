@@ -52,6 +52,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -61,7 +62,6 @@ from vivjax.post.case_envelopes import case_envelopes, combine_envelopes
 from vivjax.post.fatigue_config import DEFAULT, FatigueConfig, load_fatigue_config
 from vivjax.post.figures import PLOTS, write_figures
 from vivjax.post.hot_spots import StressSettings, case_stresses
-from vivjax.post.hot_spots import hot_spot_bending as _hot_spot_bending  # noqa: F401 - viv
 from vivjax.post.load_cases import (
     REQUIRED_DATASETS,
     RUN_START_FRACTION,
@@ -86,10 +86,11 @@ __all__ = [
 
 def _settings(fatigue: FatigueConfig | None) -> StressSettings:
     if fatigue is None:
+        # DEFAULT is a dict of mixed values; these three are a count and two floats
         return StressSettings(
-            DEFAULT["n_points"],
-            DEFAULT["scf"],
-            DEFAULT["corrosion_allowance"],
+            cast(int, DEFAULT["n_points"]),
+            cast(float, DEFAULT["scf"]),
+            cast(float, DEFAULT["corrosion_allowance"]),
             None,
             None,
             "rainflow",
@@ -330,6 +331,8 @@ def post_from_args(args) -> int:
                 "name it in [[fatigue.load_cases]] (or, with fatigue.scatter, give one of "
                 "the cells' result files) or leave load_cases out"
             )
+        # (path, probability, name[, sea state (Hs, Tp)]), as post_process takes them
+        cases: list[tuple[Path, float, str] | tuple[Path, float, str, tuple[float, float] | None]]
         cases = [(c.result, c.probability, c.name, c.sea_state) for c in fatigue.load_cases]
     else:
         cases = [(result, 1.0, result.name)]

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
+from typing import TYPE_CHECKING
 
 import jax
 import numpy as np
@@ -27,11 +28,17 @@ import numpy as np
 from vivjax.io.schema import ConfigError
 from vivjax.post.load_cases import CaseWindow
 
+if TYPE_CHECKING:
+    from vivjax.model import Model
+    from vivjax.post.fatigue import SNCurve
+
 #: the largest number of stress samples (time x hot spots x points) computed at once
 _BLOCK_SAMPLES = 4_000_000
 
 
-def hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
+def hot_spot_bending(
+    model: Model, r: np.ndarray, r_static: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Moments (nt, J, 2) on the section frames, their arc lengths (J,) and the segment
     pair (J, 2) of each joint: interior nodes plus the joint at a clamped end. A clamped
     end is a ghost segment of zero length along the clamp direction, which gives the
@@ -52,7 +59,7 @@ def hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
         d = np.asarray(bnd.bottom_clamp_direction, dtype=float)
         pos.insert(0, r[:, :1] - d * s[0])
         ref.insert(0, r_static[:1] - d * s[0])
-        lengths.insert(0, [0.0])
+        lengths.insert(0, np.zeros(1))
         stiff.insert(0, ei[:1])
         arc.insert(0, nodes[0])
         pairs.insert(0, (0, 0))
@@ -60,7 +67,7 @@ def hot_spot_bending(model, r: np.ndarray, r_static: np.ndarray):
         d = np.asarray(bnd.top_clamp_direction, dtype=float)
         pos.append(r[:, -1:] - d * s[-1])
         ref.append(r_static[-1:] - d * s[-1])
-        lengths.append([0.0])
+        lengths.append(np.zeros(1))
         stiff.append(ei[-1:])
         arc.append(nodes[-1])
         pairs.append((n - 1, n - 1))
@@ -81,7 +88,9 @@ def reference_shape(case: CaseWindow) -> np.ndarray:
     return case.data["position"].mean(axis=0)
 
 
-def hot_spot_loads(case: CaseWindow, pairs: np.ndarray, arc: np.ndarray):
+def hot_spot_loads(
+    case: CaseWindow, pairs: np.ndarray, arc: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Wall tension (nt, J), internal (J,) and external (nt, J) pressure at the joints."""
     model = case.model
     tw = case.data["wall_tension"]
@@ -123,7 +132,7 @@ class StressSettings:
     n_points: int
     scf: float
     corrosion_allowance: float
-    curve: object | None  # SNCurve, None: no fatigue
+    curve: SNCurve | None  # None: no fatigue
     thickness: float | None
     method: str
 
@@ -195,9 +204,9 @@ def case_stresses(case: CaseWindow, st: StressSettings) -> dict:
         out["longitudinal"][:, b] = sl.max(axis=-1)
         out["hoop"][:, b] = np.asarray(res[f"hoop_{surfaces[-1]}"])[..., 0]
         sigma = np.asarray(res["fatigue_outer"])  # (nt, Jb, n)
-        if want_rf:
+        if rf is not None and st.curve is not None:  # want_rf
             rf[b] = fat.damage_per_year(fat.history_damage(sigma, st.curve, thickness), duration)
-        if want_dk:
+        if dk is not None:  # want_dk
             rate, nb, m0 = _spectral_rates(sigma, dt, _nperseg(nt), st.curve, float(thickness))
             rate, nb, m0 = np.asarray(rate), np.asarray(nb), np.asarray(m0)
             bad = (m0 > 0) & ~np.isfinite(rate)  # Dirlik degenerates for a pure tone

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,10 @@ from vivjax.errors import UserError
 from vivjax.io.results import read_result
 from vivjax.io.results_file import dataset_path
 from vivjax.io.schema import ConfigError
+
+if TYPE_CHECKING:
+    from vivjax.io.config import Config
+    from vivjax.model import Model
 
 RUN_START_FRACTION = 0.2
 """The default window starts after this fraction of the run (the start-up transient)."""
@@ -45,15 +50,17 @@ class CaseWindow:
     name: str
     time: np.ndarray  # (nt,) the window's samples
     incomplete: str | None
-    config: object
-    model: object
+    config: Config
+    model: Model
     arc: dict  # nodes, segments, joints
     data: dict  # effective_tension, wall_tension, bending_moment, curvature, position
     static_position: np.ndarray | None
     warnings: list = field(default_factory=list)
 
 
-def rebuild_model(text: str, fmt: str, path: Path, config_dir: str | None = None):
+def rebuild_model(
+    text: str, fmt: str, path: Path, config_dir: str | None = None
+) -> tuple[Config, Model]:
     """The (config, model) of a result file from its stored config text in format ``fmt``;
     relative paths in it are tried against the result's folder, the folder its root
     attribute ``config_dir`` names (the base config's, in a sweep's case result), then the
@@ -115,6 +122,8 @@ def read_case(path: Path, probability: float, name: str, window) -> CaseWindow:
         return slice(int(idx[0]), int(idx[-1]) + 1)
 
     result = read_result(path, QUANTITIES, select, dynamic=True, why=_WHY)
+    # read_result(dynamic=True) refuses a file without /time
+    assert result.time is not None, "read_result(dynamic=True) returned no time"
     if not result.config:
         raise ConfigError(f"{path}: the result file stores no config (root attribute 'config')")
     if result.incomplete is not None:

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from vivjax.io.files import claim_output
-from vivjax.io.results import read_result
+from vivjax.io.results import Quantities, read_result
 from vivjax.io.results_file import dataset_path
 from vivjax.io.schema import ConfigError
 
@@ -46,6 +46,13 @@ REQUIRED_DATASETS = (
     *(f"{g}/arc_length" for g in ("nodes", "segments", "joints")),
     *(dataset_path(k) for k in QUANTITIES),
 )
+
+
+def _quantity(q: Quantities, name: str) -> np.ndarray:
+    """The time series ``name`` of ``q``, read by :func:`plot_result` (in :data:`QUANTITIES`)."""
+    value = getattr(q, name)
+    assert value is not None, f"read_result did not read {name}, asked for in QUANTITIES"
+    return value
 
 
 def _nearest(s: np.ndarray, at) -> list[int]:
@@ -88,10 +95,14 @@ def plot_result(path, folder=None, at=None) -> list[Path]:
         _check_at(at, length)
     title = r.description or path.name
     t, q = r.time, r.dynamic
+    # read_result(dynamic=True) refuses a file without /time or without a quantity asked for
+    assert t is not None and q is not None, "read_result(dynamic=True) returned no time series"
     s_seg, s_joint, s_node = r.arc_length.segments, r.arc_length.joints, r.arc_length.nodes
-    te, moment, stress = q.effective_tension, q.bending_moment, q.max_tensile_stress
-    top = np.linalg.norm(q.reaction_top, axis=-1)
-    position = q.position
+    te, moment, stress = (
+        _quantity(q, k) for k in ("effective_tension", "bending_moment", "max_tensile_stress")
+    )
+    top = np.linalg.norm(_quantity(q, "reaction_top"), axis=-1)
+    position = _quantity(q, "position")
     static = r.static.position if r.static is not None else None
     at = [0.05 * length, 0.5 * length, 0.95 * length] if not at else list(at)
     folder.mkdir(parents=True, exist_ok=True)
@@ -128,10 +139,12 @@ def plot_result(path, folder=None, at=None) -> list[Path]:
         (s_seg, stress / 1e6, "max tensile stress [MPa]"),
         (s_node, displacement, "displacement from statics [m]"),
     ]
-    for ax, (s, q, label) in zip(axes, rows, strict=True):
+    for ax, (s, values, label) in zip(axes, rows, strict=True):
         if s.size:
-            ax.fill_between(s, q.min(axis=0), q.max(axis=0), alpha=0.35, label="min to max")
-            ax.plot(s, q.mean(axis=0), label="mean")
+            ax.fill_between(
+                s, values.min(axis=0), values.max(axis=0), alpha=0.35, label="min to max"
+            )
+            ax.plot(s, values.mean(axis=0), label="mean")
         ax.set_ylabel(label)
     axes[0].legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[-1].set_xlabel("arc length from the bottom end [m]")

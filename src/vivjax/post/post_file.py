@@ -374,7 +374,10 @@ def read_post(path) -> PostResult:
         for key in ENVELOPES:
             q = f[f"envelopes/{key}"]
             envelopes[key] = Envelope(
-                *(read(f"envelopes/{key}/{s}") for s in ("arc_length", "min", "mean", "max")),
+                arc_length=read(f"envelopes/{key}/arc_length"),
+                min=read(f"envelopes/{key}/min"),
+                mean=read(f"envelopes/{key}/mean"),
+                max=read(f"envelopes/{key}/max"),
                 units=attr_text(q.attrs["units"]),
                 long_name=attr_text(q.attrs["long_name"]),
             )

@@ -87,7 +87,7 @@ _HEADER, _SETUP, _FORMAT = "sweep.json", "setup.npz", "vivjax-sweep-partial-1"
 def sweep_inputs(sweep: Sweep) -> dict[str, str]:
     """SHA-256 of every file the base config names (tables, records, motions) and of the
     scatter diagram."""
-    files = list(input_files(sweep.base))
+    files: list[str | Path] = list(input_files(sweep.base))
     if sweep.scatter is not None:
         files.append(sweep.scatter)
     return file_digests(files)
@@ -131,7 +131,9 @@ class SweepWriter:
             "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         }
         self.geometry, self.f_n = dict(geometry), float(natural_frequency)
-        setup = {f"arc_{k}": np.asarray(v, dtype=np.float64) for k, v in self.geometry.items()}
+        setup: dict[str, np.ndarray | np.float64] = {
+            f"arc_{k}": np.asarray(v, dtype=np.float64) for k, v in self.geometry.items()
+        }
         setup["natural_frequency_cf"] = np.float64(self.f_n)
 
         def started(tmp):

@@ -170,7 +170,7 @@ def _joint_unit_bending(model, r, shapes, n_points, section):
     of the node displacements ``shapes`` (K, nodes, 3), by central differences of the
     wall-fixed joint moments of ``vivjax post`` (linear in the amplitude to round-off),
     and the joints' arc lengths."""
-    from vivjax.post.command import _hot_spot_bending
+    from vivjax.post.hot_spots import hot_spot_bending
     from vivjax.post.stresses import bending_stress
 
     eps = 1e-4 * float(np.mean(np.asarray(model.section.length)))
@@ -179,8 +179,8 @@ def _joint_unit_bending(model, r, shapes, n_points, section):
     unit_ei = eqx.tree_at(
         lambda m: m.section.bending_stiffness, model, jnp.ones_like(model.section.bending_stiffness)
     )
-    moment, arc, _ = _hot_spot_bending(model, pair, r)
-    kappa, _, _ = _hot_spot_bending(unit_ei, pair, r)
+    moment, arc, _ = hot_spot_bending(model, pair, r)
+    kappa, _, _ = hot_spot_bending(unit_ei, pair, r)
     k = shapes.shape[0]
     dm = (moment[:k] - moment[k:]) / (2 * eps)
     dk = (kappa[:k] - kappa[k:]) / (2 * eps)
