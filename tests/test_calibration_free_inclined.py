@@ -9,6 +9,7 @@ table with an inclination axis from runs at three inclinations.
 
 import math
 
+import equinox as eqx
 import h5py
 import jax
 import jax.numpy as jnp
@@ -25,9 +26,12 @@ from vivjax.calibration import (  # noqa: E402
     write_record,
 )
 from vivjax.calibration.covariance import fit_uncertainty, per_key  # noqa: E402
-from vivjax.calibration.setups import SetupError, observe, rigid_cylinder_model  # noqa: E402
+from vivjax.calibration.setups import (  # noqa: E402
+    hydrodynamic_force,
+    observe,
+    rigid_cylinder_model,
+)
 from vivjax.io.records import ModelInfo, Record, RecordError, Run, read_record  # noqa: E402
-from vivjax.physics.dynamics import State  # noqa: E402
 from vivjax.solvers.simulate import initial_state  # noqa: E402
 
 RHO, NU, D, L, MASS = 1000.0, 1.0e-6, 0.325, 6.3, 520.0
@@ -100,6 +104,7 @@ def cf_il(tmp_path_factory):
     return path, build_problem(parse_calibration_config(text, tmp))
 
 
+@pytest.mark.slow
 def test_cf_il_record_moves_in_both_directions(cf_il):
     """The synthetic record is a free 2-DOF test: all four channels, and both
     displacements move (the in-line one pushed downstream by the mean drag)."""
@@ -137,3 +142,162 @@ def test_cf_il_twin_recovers_cd_cm_cl_and_flags_cdt(cf_il):
     for key, truth in CF_IL_TRUE.items():
         assert 0.0 < sd[key][0] < 0.03 * truth, key
         assert abs(result.values[key][0] - truth) < 5.0 * sd[key][0] + 1e-3, key
+
+
+# --- inclined cylinders: the record attribute, the set-up, a table with an inclination axis --
+
+INCLINATION_GRID = (50.0, 70.0, 90.0)  # the table axis: the flow angle 90 - theta, deg
+CD_INCLINED = (0.85, 1.0, 1.15)  # truth at the flow angles above
+
+
+def inclined_record(runs, dof="fixed") -> Record:
+    info = ModelInfo(diameter=D, length=L, mass=MASS, dof=dof)
+    return Record("rigid_cylinder", "test", "", info, RHO, NU, tuple(runs))
+
+
+def test_inclination_round_trips_and_bad_values_are_one_line(tmp_path):
+    t = np.linspace(0.0, 1.0, 11)
+    run = Run(name="u1", time=t, tow_speed=1.0, inclination_deg=30, force_drag=np.ones(11))
+    path = tmp_path / "incl.h5"
+    write_record(path, inclined_record([run]))
+    back = read_record(path)
+    assert back.runs[0].inclination_deg == 30.0 and back == inclined_record([run])
+    with h5py.File(path, "r+") as f:
+        f["runs/u1"].attrs["inclination_deg"] = 90.0
+    with pytest.raises(RecordError) as info:
+        read_record(path)
+    assert info.value.problems == (
+        "/runs/u1: attribute 'inclination_deg' must be >= 0 and < 90, got 90.0",
+    )
+    synth = cf_il_synth([{"name": "u1", "tow_speed": 1.0, "inclination_deg": -5.0}])
+    with pytest.raises(Exception) as info:
+        synthesize_record(synth)
+    (line,) = info.value.problems
+    assert "synth.runs.0.inclination_deg" in line and "-5" in line
+
+
+@eqx.filter_jit
+def forces(model, state):
+    """The observed channels at t = 0 and the whole hydrodynamic force (N)."""
+    states = jax.tree.map(lambda x: x[None], state)
+    return observe(model, jnp.zeros(1), states), hydrodynamic_force(model, 0.0, state)
+
+
+def test_inclined_fixed_cylinder_drag_follows_the_cross_flow_principle(tmp_path):
+    """Fixed cylinder inclined by theta in steady uniform flow U: by the independence
+    (cross-flow) principle the normal force is 0.5 rho CD D L (U cos theta)^2 along the
+    normal part of the flow, with CD read at the flow angle 90 - theta; the tangential
+    drag 0.5 rho CDt pi D L (U sin theta)^2 acts along the axis. Their x and z components
+    in closed form; the lift direction stays +y."""
+    from vivjax.io.tables import save_tables
+    from vivjax.physics.coefficients import CoefficientTable
+
+    table = CoefficientTable(
+        ("reynolds", "inclination_deg"),
+        (np.array([1e5, 1e7]), np.array(INCLINATION_GRID)),
+        np.array([CD_INCLINED, CD_INCLINED]),
+        "test",
+        "drag_normal",
+    )
+    save_tables(tmp_path / "cd.h5", {"drag_normal": table})
+    cdt, speed = 0.04, 1.3
+    hydro = {"drag_normal": str(tmp_path / "cd.h5"), "drag_tangential": cdt}
+    t = np.linspace(0.0, 1.0, 11)
+    for theta, cd in zip((40.0, 20.0, 0.0), CD_INCLINED, strict=True):
+        run = Run(name="u", time=t, tow_speed=speed, inclination_deg=theta)
+        (model,), notes = rigid_cylinder_model(inclined_record([run]), [run], hydro)
+        anchor = np.asarray(model.boundary.anchor)
+        axis = (anchor[1] - anchor[0]) / L
+        c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
+        np.testing.assert_allclose(axis, [s, 0.0, c], atol=1e-14)
+        assert anchor[1, 2] == -1.0 and notes[0]["inclination_deg"] == theta
+        state = initial_state(model, model.boundary.anchor)
+        obs, force = forces(model, state)
+        q = 0.5 * RHO * D * L * speed**2
+        normal = q * cd * c**2  # the normal force 0.5 rho CD D L (U cos theta)^2
+        tangential = q * cdt * math.pi * s**2
+        assert float(obs["force_drag"][0]) == pytest.approx(normal * c + tangential * s, rel=1e-9)
+        assert float(obs["force_lift"][0]) == pytest.approx(0.0, abs=1e-9 * q)
+        assert force[2] == pytest.approx(-normal * s + tangential * c, rel=1e-9, abs=1e-9 * q)
+
+
+def inclined_campaign(tmp, thetas, name):
+    """A fixed-cylinder record with runs at the inclinations ``thetas`` whose normal
+    Reynolds numbers U cos(theta) D / nu are the table's grid points, made by vivjax
+    synth from the truth table CD(Re, flow angle)."""
+    from vivjax.io.tables import save_tables
+    from vivjax.physics.coefficients import CoefficientTable
+
+    truth = CoefficientTable(
+        ("reynolds", "inclination_deg"),
+        (np.array(REYNOLDS), np.array(INCLINATION_GRID)),
+        np.array([CD_INCLINED, [1.05 * v for v in CD_INCLINED]]),
+        "truth",
+        "drag_normal",
+    )
+    save_tables(tmp / "truth.h5", {"drag_normal": truth})
+    runs = []
+    for theta in thetas:
+        for re in REYNOLDS:
+            u = re * NU / D / math.cos(math.radians(theta))
+            for repeat in "ab":  # two tows per point: degrees of freedom for the error bars
+                name = f"re{re:.0e}_th{theta:g}{repeat}"
+                runs.append({"name": name, "tow_speed": u, "inclination_deg": theta})
+    synth = {
+        "seed": 11,
+        "noise": 0.02,
+        "duration": 1.0,
+        "sample_interval": 0.02,
+        "channels": ["force_drag"],
+        "model": {"diameter": D, "length": L, "mass": MASS, "dof": "fixed"},
+        "environment": {"water_density": RHO, "kinematic_viscosity": NU},
+        "hydrodynamics": {"drag_normal": "truth.h5"},
+        "runs": runs,
+    }
+    path = tmp / f"{name}.h5"
+    write_record(path, synthesize_record(synth, tmp))
+    text = f"""
+[calibration]
+records = ["{path}"]
+[calibration.parameters.drag_normal]
+reynolds = [{", ".join(f"{r:g}" for r in REYNOLDS)}]
+inclination_deg = [{", ".join(f"{a:g}" for a in INCLINATION_GRID)}]
+initial = 1.0
+bounds = [0.05, 3.0]
+[calibration.loss]
+terms = ["mean_drag"]
+[calibration.optimizer]
+method = "levenberg_marquardt"
+iterations = 20
+tolerance = 1e-12
+"""
+    return truth, build_problem(parse_calibration_config(text, tmp))
+
+
+REYNOLDS = (2.0e5, 4.0e5)
+
+
+@pytest.mark.slow
+def test_inclined_twin_recovers_cd_on_the_inclination_axis(tmp_path):
+    truth, problem = inclined_campaign(tmp_path, (0.0, 20.0, 40.0), "inclined")
+    result = fit(problem, progress=False)
+    fitted = np.asarray(result.values["drag_normal"]).reshape(len(REYNOLDS), -1)
+    np.testing.assert_allclose(fitted, np.asarray(truth.values), rtol=0.03)
+    u = fit_uncertainty(problem, result.values)
+    assert u.identified.all() and u.warnings == ()
+    sd = np.sqrt(np.diag(u.covariance)).reshape(fitted.shape)
+    assert np.all(sd < 0.03 * fitted)
+    assert np.all(np.abs(fitted - np.asarray(truth.values)) < 5.0 * sd + 1e-3)
+
+
+@pytest.mark.slow
+def test_normal_flow_record_flags_the_inclination_axis(tmp_path):
+    """Runs in normal flow only: the table is read at the flow angle 90 deg, so no
+    residual depends on its entries at 50 and 70 deg; the uncertainty says so."""
+    truth, problem = inclined_campaign(tmp_path, (0.0,), "normal")
+    result = fit(problem, progress=False)
+    fitted = np.asarray(result.values["drag_normal"]).reshape(len(REYNOLDS), -1)
+    np.testing.assert_allclose(fitted[:, -1], np.asarray(truth.values)[:, -1], rtol=0.03)
+    u = fit_uncertainty(problem, result.values)
+    assert u.identified.reshape(len(REYNOLDS), -1).tolist() == [[False, False, True]] * 2
+    assert "not identified: drag_normal[0, 0] (no residual depends on it)" in u.warnings

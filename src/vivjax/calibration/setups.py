@@ -17,6 +17,14 @@ The degrees of freedom follow ``/model`` ``dof``:
   "harmonic"``, robust to noise) or as the measured samples through a C2 spline
   (``motion = "table"``, any waveform).
 
+A run's ``inclination_deg`` theta (record attribute, 0 <= theta < 90) inclines the
+cylinder's axis from the vertical towards the tow direction, in the x-z plane: the top
+end stays 1 m below the surface and the axis is ``t = (sin theta, 0, cos theta)``, so the
+flow along +x meets it at theta from normal incidence, its normal component ``U cos
+theta`` and its tangential one ``U sin theta`` (:func:`inclined`). The coefficients see the
+inclination through the segment's flow angle ``atan2(|u_n|, |u_t|) = 90 - theta`` deg (a
+table's ``inclination_deg`` axis, 90 in normal flow) and Re of ``|u_n|``.
+
 The record's ``/model`` ``roughness_kd`` and ``turbulence_intensity``, where given, set
 the model's ``hydrodynamics.roughness`` / ``turbulence_intensity`` (over the config's), for
 tables with those axes; both set-ups do this.
@@ -74,6 +82,7 @@ __all__ = [
     "SetupError",
     "fit_harmonic",
     "hydrodynamic_force",
+    "inclined",
     "observe",
     "rigid_cylinder_model",
     "run_flow",
@@ -267,6 +276,23 @@ def _flow_note(run: Run, at_segments: np.ndarray, diameter: float, nu: float) ->
     return note
 
 
+def inclined(model: Model, inclination_deg: float | None) -> Model:
+    """A rigid-cylinder ``model`` with its axis inclined by ``inclination_deg`` theta from
+    the vertical towards +x (the top end kept, the bottom end moved to ``top - L (sin
+    theta, 0, cos theta)``; the springs' anchors follow); unchanged for None or 0."""
+    if not inclination_deg:
+        return model
+    theta = math.radians(float(inclination_deg))
+    anchor = np.asarray(model.boundary.anchor, dtype=np.float64)
+    length = float(np.linalg.norm(anchor[-1] - anchor[0]))
+    axis = np.array([math.sin(theta), 0.0, math.cos(theta)])
+    s = np.linspace(-1.0, 0.0, anchor.shape[0])[:, None]
+    rotated = jnp.asarray(anchor[-1] + s * length * axis)
+    return eqx.tree_at(
+        lambda m: (m.boundary.anchor, m.boundary.support_anchor), model, (rotated, rotated)
+    )
+
+
 def _fixed_mask(dof: str) -> np.ndarray:
     held = {"fixed": (1, 1, 1), "forced_cf": (1, 1, 1), "cf": (1, 0, 1), "cf_il": (0, 0, 1)}
     return np.tile(np.array(held[dof], dtype=bool), (2, 1))
@@ -321,8 +347,10 @@ def rigid_cylinder_model(
     models, notes = [], []
     levels = _flow_levels(runs)
     for run in runs:
-        model, at_segments = _with_flow(base, run, levels)
+        model, at_segments = _with_flow(inclined(base, run.inclination_deg), run, levels)
         note = _flow_note(run, at_segments, record.model.diameter, record.kinematic_viscosity)
+        if run.inclination_deg is not None:
+            note["inclination_deg"] = run.inclination_deg
         if dof == "forced_cf":
             if run.forced_motion_cf is None:
                 raise SetupError(f"run {run.name!r}: dof 'forced_cf' needs forced_motion_cf")

@@ -36,6 +36,7 @@ Synth config (TOML or YAML; :data:`SCHEMA` is the reference of every key)::
     amplitude = 0.1                  # forced_cf: y = A sin(2 pi t / T + phase)
     period = 1.5
     phase_deg = 0.0
+    inclination_deg = 0.0            # rigid cylinders: axis inclined from normal flow
 
 ``[synth.model]`` is checked key by key (:data:`MODEL_SCHEMA`) and by kind: a rigid
 cylinder needs ``dof`` and the springs and damping its free directions use; a flexible riser
@@ -218,6 +219,15 @@ RUN_SCHEMA: dict = {
     "amplitude": _pos("forced_cf: amplitude A of y = A sin(2 pi t / T + phase)", "m", None),
     "period": _pos("forced_cf: period T", "s", None),
     "phase_deg": Key("float", 0.0, "deg", "forced_cf: phase"),
+    "inclination_deg": Key(
+        "float",
+        None,
+        "deg",
+        "rigid cylinders: angle of the cylinder axis from normal to the flow (0: normal)",
+        minimum=0.0,
+        maximum=90.0,
+        exclusive_maximum=True,
+    ),
 }
 
 #: An inline coefficient table of ``[synth.hydrodynamics]``.
@@ -358,6 +368,11 @@ def _rules(base_dir: Path):
             if run["name"] in seen:
                 add(f"{where}.name = {run['name']!r}: another run has this name")
             seen.add(run["name"])
+            if not rigid and run["inclination_deg"] is not None:
+                add(
+                    f"{where}.inclination_deg = {run['inclination_deg']!r}: only for "
+                    "synth.kind = 'rigid_cylinder'"
+                )
             forced = dof == "forced_cf"
             for key in ("amplitude", "period"):
                 if forced and run[key] is None:
@@ -536,6 +551,7 @@ def synthesize_record(
                 current_profile=current_profile(spec["current"]),
                 window=spec["window"],
                 forced_motion_cf=forced,
+                inclination_deg=spec["inclination_deg"],
             )
         )
     env = s["environment"]
@@ -675,6 +691,7 @@ def _simulate_rigid(s, record, models, noise, rng) -> list[Run]:
                 window=run.window,
                 noise_std=_noise_std(noisy, noise),
                 forced_motion_cf=run.forced_motion_cf,
+                inclination_deg=run.inclination_deg,
                 **{name: x for name, (x, _) in noisy.items()},
             )
         )

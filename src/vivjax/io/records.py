@@ -126,6 +126,16 @@ ENVIRONMENT_ATTRS: dict[str, Key] = {
 RUN_ATTRS: dict[str, Key] = {
     "tow_speed": positive("tow speed", "m/s", None, False),
     "window": interval("the span of the run that calibration fits, record time"),
+    "inclination_deg": Key(
+        "float",
+        None,
+        "deg",
+        "rigid cylinders: angle of the cylinder axis from normal to the flow, in the plane of "
+        "the axis and the tow direction (0: normal flow)",
+        minimum=0.0,
+        maximum=90.0,
+        exclusive_maximum=True,
+    ),
 }
 
 # Spring and damping attributes that a free direction of motion needs.
@@ -306,6 +316,7 @@ class Run:
     strain: np.ndarray | None = None
     tracking_cf: np.ndarray | None = None
     tracking_il: np.ndarray | None = None
+    inclination_deg: float | None = None
 
     def __post_init__(self) -> None:
         for name in _RUN_DATASETS:
@@ -316,6 +327,8 @@ class Run:
             object.__setattr__(self, "tow_speed", float(self.tow_speed))
         if self.window is not None:
             object.__setattr__(self, "window", tuple(float(x) for x in self.window))
+        if self.inclination_deg is not None:
+            object.__setattr__(self, "inclination_deg", float(self.inclination_deg))
         if self.noise_std is not None:
             noise = {}
             for name, value in dict(self.noise_std).items():
@@ -432,7 +445,10 @@ def _rule_words(key: Key) -> str:
     """The bounds of a number key as a record message says them (``> 0``, ``>= 0``)."""
     if key.minimum is None:
         return "a finite number"
-    return f"{'>' if key.exclusive_minimum else '>='} {key.minimum:g}"
+    words = f"{'>' if key.exclusive_minimum else '>='} {key.minimum:g}"
+    if key.maximum is not None:
+        words += f" and {'<' if key.exclusive_maximum else '<='} {key.maximum:g}"
+    return words
 
 
 def _check_number(path: str, attrs: Mapping, name: str, key: Key, add: _Add) -> float | None:
@@ -741,6 +757,11 @@ def _check_run(path: str, run: _Group, kind, dof, counts, have: dict, add: _Add)
         _check_number(path, attrs, "tow_speed", RUN_ATTRS["tow_speed"], add)
     if "window" in attrs:
         _check_window(path, attrs["window"], add)
+    if "inclination_deg" in attrs:
+        if kind is not None and kind != _RIGID:
+            add(path, f"attribute 'inclination_deg' is not part of a {kind} record")
+        else:
+            _check_number(path, attrs, "inclination_deg", RUN_ATTRS["inclination_deg"], add)
 
     for name, obj in run.members.items():
         if name not in _RUN_DATASETS:
@@ -926,6 +947,7 @@ def _record_from_tree(root: _Group) -> Record:
         arrays = {key: ds.data for key, ds in group.members.items()}
         speed = _number(group.attrs["tow_speed"]) if "tow_speed" in group.attrs else None
         window = group.attrs.get("window")
+        incline = group.attrs.get("inclination_deg")
         noise = {
             key: np.asarray(ds.attrs["noise_std"], dtype=np.float64).reshape(-1)
             for key, ds in group.members.items()
@@ -933,7 +955,14 @@ def _record_from_tree(root: _Group) -> Record:
         }
         noise = {k: float(v[0]) if v.size == 1 else v for k, v in noise.items()}
         runs.append(
-            Run(name=name, tow_speed=speed, window=window, noise_std=noise or None, **arrays)
+            Run(
+                name=name,
+                tow_speed=speed,
+                window=window,
+                noise_std=noise or None,
+                inclination_deg=None if incline is None else _number(incline),
+                **arrays,
+            )
         )
     return Record(
         kind=_text(root.attrs["kind"]),
@@ -997,6 +1026,8 @@ def _tree_from_record(record: Record) -> tuple[_Group, list[str]]:
         attrs = {} if run.tow_speed is None else {"tow_speed": run.tow_speed}
         if run.window is not None:
             attrs["window"] = np.asarray(run.window, dtype=np.float64)
+        if run.inclination_deg is not None:
+            attrs["inclination_deg"] = run.inclination_deg
         runs[run.name] = _Group(attrs, members)
     root = _Group(
         root_attrs,
