@@ -27,6 +27,7 @@ from vivjax.calibration import (  # noqa: E402
 )
 from vivjax.calibration.covariance import fit_uncertainty, per_key  # noqa: E402
 from vivjax.calibration.setups import (  # noqa: E402
+    SetupError,
     hydrodynamic_force,
     observe,
     rigid_cylinder_model,
@@ -301,3 +302,23 @@ def test_normal_flow_record_flags_the_inclination_axis(tmp_path):
     u = fit_uncertainty(problem, result.values)
     assert u.identified.reshape(len(REYNOLDS), -1).tolist() == [[False, False, True]] * 2
     assert "not identified: drag_normal[0, 0] (no residual depends on it)" in u.warnings
+
+
+def test_inclined_cf_il_run_is_refused_in_one_line():
+    t = np.linspace(0.0, 1.0, 11)
+    run = Run(name="u1", time=t, tow_speed=1.0, inclination_deg=15.0)
+    info = ModelInfo(
+        diameter=D,
+        length=L,
+        mass=MASS,
+        dof="cf_il",
+        stiffness_cf=4000.0,
+        stiffness_il=9000.0,
+        damping_ratio_cf=0.01,
+        damping_ratio_il=0.01,
+    )
+    record = Record("rigid_cylinder", "test", "", info, RHO, NU, (run,))
+    with pytest.raises(SetupError) as err:
+        rigid_cylinder_model(record, record.runs)
+    assert str(err.value).startswith("run 'u1': inclination_deg = 15 with dof 'cf_il'")
+    assert "\n" not in str(err.value)

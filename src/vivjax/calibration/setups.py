@@ -21,9 +21,13 @@ A run's ``inclination_deg`` theta (record attribute, 0 <= theta < 90) inclines t
 cylinder's axis from the vertical towards the tow direction, in the x-z plane: the top
 end stays 1 m below the surface and the axis is ``t = (sin theta, 0, cos theta)``, so the
 flow along +x meets it at theta from normal incidence, its normal component ``U cos
-theta`` and its tangential one ``U sin theta`` (:func:`inclined`). The coefficients see the
-inclination through the segment's flow angle ``atan2(|u_n|, |u_t|) = 90 - theta`` deg (a
-table's ``inclination_deg`` axis, 90 in normal flow) and Re of ``|u_n|``.
+theta`` and its tangential one ``U sin theta`` (:func:`inclined`). Inclined runs are
+modelled for ``fixed``, ``cf`` (y is normal to the plane of the axis and the flow) and
+``forced_cf``; not for ``cf_il``, whose in-line motion would stretch the inclined axis
+against its (very high) axial stiffness, a stiff mode the solvers would have to resolve.
+The coefficients see the inclination through the segment's flow angle ``atan2(|u_n|,
+|u_t|) = 90 - theta`` deg (a table's ``inclination_deg`` axis, 90 in normal flow) and Re
+of ``|u_n|``.
 
 The record's ``/model`` ``roughness_kd`` and ``turbulence_intensity``, where given, set
 the model's ``hydrodynamics.roughness`` / ``turbulence_intensity`` (over the config's), for
@@ -329,7 +333,7 @@ def rigid_cylinder_model(
     forced runs ``amplitude``, ``period``, ``phase``, ``motion_residual``).
 
     **Raises:** :class:`SetupError` for a flexible-riser record, a forced run without
-    ``forced_motion_cf``, an unknown ``motion``.
+    ``forced_motion_cf``, an unknown ``motion``, an inclined run of a ``cf_il`` record.
     """
     if record.kind != "rigid_cylinder":
         raise SetupError(
@@ -347,6 +351,12 @@ def rigid_cylinder_model(
     models, notes = [], []
     levels = _flow_levels(runs)
     for run in runs:
+        if run.inclination_deg and dof == "cf_il":
+            raise SetupError(
+                f"run {run.name!r}: inclination_deg = {run.inclination_deg:g} with dof "
+                "'cf_il' is not modelled (in-line motion of an inclined axis stretches it); "
+                "inclined runs are modelled for dof 'fixed', 'cf' and 'forced_cf'"
+            )
         model, at_segments = _with_flow(inclined(base, run.inclination_deg), run, levels)
         note = _flow_note(run, at_segments, record.model.diameter, record.kinematic_viscosity)
         if run.inclination_deg is not None:
