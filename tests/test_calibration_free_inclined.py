@@ -322,3 +322,74 @@ def test_inclined_cf_il_run_is_refused_in_one_line():
         rigid_cylinder_model(record, record.runs)
     assert str(err.value).startswith("run 'u1': inclination_deg = 15 with dof 'cf_il'")
     assert "\n" not in str(err.value)
+
+
+# --- turbulence intensity: the query point of a table's turbulence_intensity axis ----------
+
+TI_GRID = (0.0, 0.05, 0.1)
+
+
+@pytest.mark.slow
+def test_turbulence_intensity_campaign_recovers_cd_on_its_axis(tmp_path):
+    """One fixed-cylinder record per turbulence intensity (the record's /model attribute),
+    made by vivjax synth from a truth table CD(Re, TI); the records together fit the table
+    back, each constraining its own point of the TI axis."""
+    from vivjax.io.tables import save_tables
+    from vivjax.physics.coefficients import CoefficientTable
+
+    values = np.array([[1.2, 1.1, 0.95], [1.0, 0.8, 0.6]])  # CD falls with TI
+    truth = CoefficientTable(
+        ("reynolds", "turbulence_intensity"),
+        (np.array(REYNOLDS), np.array(TI_GRID)),
+        values,
+        "truth",
+        "drag_normal",
+    )
+    save_tables(tmp_path / "truth.h5", {"drag_normal": truth})
+    names = []
+    for k, ti in enumerate(TI_GRID):
+        runs = [
+            {"name": f"re{re:.0e}{rep}", "tow_speed": re * NU / D}
+            for re in REYNOLDS
+            for rep in "ab"
+        ]
+        synth = {
+            "seed": 20 + k,
+            "noise": 0.02,
+            "duration": 1.0,
+            "sample_interval": 0.02,
+            "channels": ["force_drag"],
+            "model": {
+                "diameter": D,
+                "length": L,
+                "mass": MASS,
+                "dof": "fixed",
+                "turbulence_intensity": ti,
+            },
+            "environment": {"water_density": RHO, "kinematic_viscosity": NU},
+            "hydrodynamics": {"drag_normal": "truth.h5"},
+            "runs": runs,
+        }
+        write_record(tmp_path / f"ti{k}.h5", synthesize_record(synth, tmp_path))
+        names.append(f'"{tmp_path / f"ti{k}.h5"}"')
+    text = f"""
+[calibration]
+records = [{", ".join(names)}]
+[calibration.parameters.drag_normal]
+reynolds = [{", ".join(f"{r:g}" for r in REYNOLDS)}]
+turbulence_intensity = [{", ".join(f"{t:g}" for t in TI_GRID)}]
+initial = 1.0
+bounds = [0.05, 3.0]
+[calibration.loss]
+terms = ["mean_drag"]
+[calibration.optimizer]
+method = "levenberg_marquardt"
+iterations = 20
+tolerance = 1e-12
+"""
+    problem = build_problem(parse_calibration_config(text, tmp_path))
+    result = fit(problem, progress=False)
+    fitted = np.asarray(result.values["drag_normal"]).reshape(values.shape)
+    np.testing.assert_allclose(fitted, values, rtol=0.03)
+    u = fit_uncertainty(problem, result.values)
+    assert u.identified.all()
