@@ -393,3 +393,30 @@ tolerance = 1e-12
     np.testing.assert_allclose(fitted, values, rtol=0.03)
     u = fit_uncertainty(problem, result.values)
     assert u.identified.all()
+
+
+def test_shipped_inclined_campaign_is_the_cross_flow_principle_of_its_truth():
+    """calibration/rigid_cylinder/fixed_inclined.h5 (run_campaign.py --case fixed_inclined):
+    each run's mean drag is 0.5 rho CD D L (U cos theta)^2 cos theta, CD the truth table's
+    at the normal Re and the flow angle 90 - theta, within its 2 % noise; the runs' normal
+    Re are the fitted table's grid."""
+    import tomllib
+    from pathlib import Path
+
+    from vivjax.io.tables import load_table
+
+    here = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
+    record = read_record(here / "fixed_inclined.h5")
+    truth = load_table(here / "truth_cd_inclined.h5", "drag_normal")
+    grid = tomllib.loads((here / "calibrate_fixed_inclined.toml").read_text())
+    grid = grid["calibration"]["parameters"]["drag_normal"]
+    assert sorted({run.inclination_deg for run in record.runs}) == [0.0, 20.0, 40.0]
+    for run in record.runs:
+        theta = math.radians(run.inclination_deg)
+        normal = run.tow_speed * math.cos(theta)
+        re = normal * D / NU
+        assert min(abs(re / g - 1.0) for g in grid["reynolds"]) < 1e-9
+        cd = float(truth(re, inclination_deg=90.0 - run.inclination_deg))
+        drag = 0.5 * RHO * cd * D * L * normal**2 * math.cos(theta)
+        n = run.force_drag.size
+        assert np.mean(run.force_drag) == pytest.approx(drag, rel=5 * 0.02 / math.sqrt(n))

@@ -27,6 +27,16 @@ velocity) and falls weakly with A/D: the qualitative trend of the effective adde
 forced cross-flow tests (Gopalkrishnan, MIT PhD thesis 1993; docs/references.md
 #gopalkrishnan-forced-vibration). Its numbers are a modelling choice, not data; unlike the
 measured maps it stays positive (0.33 to 2.0 on the grid), so a log transform may be used.
+
+``truth_cd_inclined.h5``: a SYNTHETIC drag table CD(Re, flow angle) for the inclined
+fixed-cylinder campaign, on the flow angles 50, 70 and 90 deg (the table axis
+``inclination_deg``: 90 - theta for a cylinder inclined by theta from normal flow):
+
+    CD(Re, angle) = CD_smooth(Re) (1 + 0.2 (90 - angle) / 40)
+
+By the independence principle (docs/references.md#independence-principle) CD based on the
+normal velocity would not depend on the angle; the factor (up to 1.2 at 50 deg) is a
+departure from it that the campaign is to recover, a modelling choice, not a measurement.
 """
 
 from pathlib import Path
@@ -46,6 +56,7 @@ RE_GRID = np.geomspace(1.0e4, 5.0e6, 49)
 RESPONSE_RE = 1.0e4  # the one Re point of the Re-independent Ca(A/D, f_hat) table
 RESPONSE_AMPLITUDE = np.round(0.1 * np.arange(15), 12)  # A/D 0 to 1.4
 RESPONSE_FREQUENCY = np.round(0.08 + 0.02 * np.arange(12), 12)  # f D / U 0.08 to 0.30
+FLOW_ANGLES = (50.0, 70.0, 90.0)  # deg, 90 - theta of the runs at theta = 40, 20, 0
 
 
 def rough_drag(reynolds: np.ndarray, k_over_d: float) -> np.ndarray:
@@ -92,6 +103,22 @@ def added_mass_table() -> CoefficientTable:
     )
 
 
+def inclined_drag_table() -> CoefficientTable:
+    smooth = np.asarray(builtin_table("drag_normal", "dnv_smooth")(RE_GRID))
+    factor = 1.0 + 0.2 * (90.0 - np.asarray(FLOW_ANGLES)) / 40.0
+    source = (
+        "SYNTHETIC: dnv_smooth (DNV-RP-C205) times 1 + 0.2 (90 - angle) / 40, a departure "
+        "from the independence principle chosen for the twin, not data"
+    )
+    return CoefficientTable(
+        ("reynolds", "inclination_deg"),
+        (RE_GRID, np.asarray(FLOW_ANGLES)),
+        smooth[:, None] * factor[None, :],
+        source,
+        "drag_normal",
+    )
+
+
 def write_rough() -> None:
     save_tables(HERE / "truth_cd_rough.h5", {"drag_normal": drag_table()})
 
@@ -100,9 +127,14 @@ def write_response() -> None:
     save_tables(HERE / "truth_ca_response.h5", {"added_mass_normal": added_mass_table()})
 
 
+def write_inclined() -> None:
+    save_tables(HERE / "truth_cd_inclined.h5", {"drag_normal": inclined_drag_table()})
+
+
 def main() -> int:
     write_rough()
     write_response()
+    write_inclined()
     return 0
 
 

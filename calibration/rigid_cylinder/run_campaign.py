@@ -18,6 +18,11 @@ Case ``forced_response``: the truth table truth_ca_response.h5 (make_truth_table
 record forced_response.h5 from synth_forced_response.toml (forced cross-flow runs of the
 ``response`` lift model on a grid of A/D and f D / U), then calibrate_forced_response.toml
 -> fitted_forced_response.h5 (Ce and Ca on that grid).
+
+Case ``fixed_inclined``: the truth table truth_cd_inclined.h5 (make_truth_tables.py), the
+record fixed_inclined.h5 from synth_fixed_inclined.toml (fixed-cylinder runs at the
+inclinations 0, 20 and 40 deg), then calibrate_fixed_inclined.toml ->
+fitted_fixed_inclined.h5 (CD on the Re and flow-angle grid).
 """
 
 import argparse
@@ -30,7 +35,7 @@ jax.config.update("jax_enable_x64", True)
 from vivjax.calibration import commands  # noqa: E402
 
 HERE = Path(__file__).parent
-CASES = ("fixed", "forced", "fixed_rough", "forced_response")
+CASES = ("fixed", "forced", "fixed_rough", "forced_response", "fixed_inclined")
 #: fixed_rough: record file -> (roughness_kd, noise seed).
 ROUGH_RECORDS = {
     "fixed_rough_k0.h5": (0.0, 21),
@@ -71,6 +76,12 @@ def main() -> int:
             import make_truth_tables
 
             make_truth_tables.write_response()
+        elif case == "fixed_inclined" and (
+            args.resynth or not (HERE / "truth_cd_inclined.h5").exists()
+        ):
+            import make_truth_tables
+
+            make_truth_tables.write_inclined()
         if case != "fixed_rough" and (args.resynth or not record.exists()):
             status |= commands.synth_main(HERE / f"synth_{case}.toml", record)
         status |= commands.calibrate_main(
