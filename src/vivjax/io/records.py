@@ -19,6 +19,7 @@ File layout (HDF5, schema ``vivjax.record``, ``schema_version = 1``)::
     /environment             attrs water_density, kinematic_viscosity
     /runs/<name>             attr tow_speed, or dataset current_profile (n, 2) "m, m/s";
                              optional attr window [t_start, t_end] s
+                             optional attr inclination_deg (rigid cylinders, deg)
     /runs/<name>/time        (nt,) s, then any measured datasets (see ``Run``), each
                              with an optional attr noise_std (its noise level)
 
@@ -296,7 +297,8 @@ class Run:
     ``window`` ``(t_start, t_end)`` s, optional: the span of the run that calibration fits
     (steady state, whole cycles); ``noise_std`` optional, measured dataset name -> standard
     deviation of its measurement noise in the dataset's units (a float, or a tuple of one
-    per sensor for per-sensor datasets).
+    per sensor for per-sensor datasets). ``inclination_deg`` optional, rigid cylinders: the
+    angle of the cylinder axis from normal to the flow (deg, 0 <= theta < 90; None: 0).
     """
 
     name: str
