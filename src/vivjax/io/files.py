@@ -125,7 +125,8 @@ def claim_output(
     files it names; None entries are skipped). A file output (:func:`check_output`) is
     refused when it is a folder, one of the inputs, or in a folder that does not exist; a
     ``folder`` output (:func:`check_output_folder`) when it is a file. The lock file
-    ``OUTPUT.lock`` must not be an input either (it is removed at the end). **Raises:** :class:`OutputError`.
+    ``OUTPUT.lock`` must not be an input either (it is removed at the end).
+    **Raises:** :class:`OutputError`.
     """
     inputs = [Path(p) for p in inputs if p is not None]
     check = check_output_folder if folder else check_output
