@@ -1,4 +1,4 @@
-"""The sweep config: its schema, validation before anything compiles, and the cases.
+"""The sweep config: reading and validating a sweep file before anything compiles.
 
 A sweep file (TOML or YAML) has one table ``[sweep]``: the base model (``base``, a model
 config file relative to the sweep file, or an inline ``[sweep.model]`` table), the swept
@@ -20,36 +20,41 @@ and checked before the first chunk runs), refused with the axes and the count; a
 :func:`check_chunk_memory` refuses a ``sweep.execution.chunk_cases`` whose chunk would not
 fit in the machine's memory (:func:`chunk_memory`), with the largest that does.
 
-Imports only :mod:`vivjax.io` (the config engine and the model config).
+The parts are modules of their own, whose names are importable from here too: the
+schema, its rules and the responses (:mod:`vivjax.sweep.schema`), the swept parameters and
+scatter diagrams (:mod:`vivjax.sweep.parameters`), and the validated :class:`Sweep` with
+its cases, payload and chunk memory (:mod:`vivjax.sweep.cases`). They import only
+:mod:`vivjax.io` (the config engine and the model config) and each other.
 """
 
 from __future__ import annotations
 
-import copy
-import difflib
-import math
-import os
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
-import numpy as np
-
-from vivjax.io.config import SCHEMA as MODEL_SCHEMA
-from vivjax.io.config import Config, ConfigError, config_from_dict, dict_to_toml, validate_config
-from vivjax.io.schema import (
-    ANY_TABLE,
-    REQUIRED,
-    Key,
-    check_value,
-    config_format,
-    interval,
-    parse_text,
-    read_config_file,
-    schema_markdown,
-    show,
-    validate,
+from vivjax.io.config import Config, ConfigError, dict_to_toml, validate_config
+from vivjax.io.schema import config_format, parse_text, read_config_file, validate
+from vivjax.sweep.cases import CHUNK_MEMORY_FRACTION as CHUNK_MEMORY_FRACTION
+from vivjax.sweep.cases import CHUNK_QUANTITIES as CHUNK_QUANTITIES
+from vivjax.sweep.cases import Sweep, window_outputs
+from vivjax.sweep.cases import check_chunk_memory as check_chunk_memory
+from vivjax.sweep.cases import chunk_memory as chunk_memory
+from vivjax.sweep.cases import machine_memory as machine_memory
+from vivjax.sweep.parameters import MAX_CASES as MAX_CASES
+from vivjax.sweep.parameters import NUMBER_KEYS as NUMBER_KEYS
+from vivjax.sweep.parameters import (
+    Parameter,
+    case_count_problems,
+    checked_values,
+    parameter_values,
+    resolve_parameter,
+    values_source,
+    with_scatter,
 )
+from vivjax.sweep.parameters import apply_values as apply_values
+from vivjax.sweep.schema import MAX_RANGE_VALUES as MAX_RANGE_VALUES
+from vivjax.sweep.schema import RESPONSES, SWEEP_SCHEMA, structure_checks
+from vivjax.sweep.schema import TIME_SERIES as TIME_SERIES
+from vivjax.sweep.schema import sweep_markdown as sweep_markdown
 
 __all__ = [
     "RESPONSES",
@@ -60,560 +65,6 @@ __all__ = [
     "parse_sweep",
     "sweep_markdown",
 ]
-
-#: name: (dimension or None, units, long name). Displacements are about the mean position
-#: over the window; in-line is the mean current normal to the local tangent, cross-flow the
-#: tangent x in-line (vivjax.sweep.responses).
-RESPONSES: dict[str, tuple[str | None, str, str]] = {
-    "rms_ad_cf": ("node", "1", "RMS cross-flow displacement over the outer diameter"),
-    "max_ad_cf": ("node", "1", "largest cross-flow displacement over the outer diameter"),
-    "rms_ad_il": ("node", "1", "RMS in-line displacement over the outer diameter"),
-    "max_ad_il": ("node", "1", "largest in-line displacement over the outer diameter"),
-    "dominant_frequency": (
-        None,
-        "Hz",
-        "peak of the cross-flow displacement spectrum at the "
-        "node of largest RMS cross-flow displacement",
-    ),
-    "mean_cd": ("segment", "1", "mean in-line hydrodynamic force coefficient"),
-    "rms_cd": ("segment", "1", "RMS about the mean of the in-line force coefficient"),
-    "mean_cl": ("segment", "1", "mean cross-flow hydrodynamic force coefficient"),
-    "rms_cl": ("segment", "1", "RMS about the mean of the cross-flow force coefficient"),
-    "normal_current_speed": (
-        "segment",
-        "m/s",
-        "mean current speed normal to the segment's mean tangent (the U of the force "
-        "coefficients; Re = U D / nu)",
-    ),
-    "max_effective_tension": ("segment", "N", "largest effective tension"),
-    "min_effective_tension": ("segment", "N", "smallest effective tension"),
-    "max_bending_moment": ("joint", "N m", "largest bending moment"),
-    "max_tensile_stress": ("segment", "Pa", "largest tensile stress (axial + bending)"),
-}
-
-#: time series kept per case with ``save_time_series = true``: name: (dimension, units, long
-#: name), over the window's outputs.
-TIME_SERIES: dict[str, tuple[str, str, str]] = {
-    "displacement_cf": ("node", "m", "cross-flow displacement about the mean position"),
-    "displacement_il": ("node", "m", "in-line displacement about the mean position"),
-    "effective_tension": ("segment", "N", "effective tension"),
-}
-
-
-#: the most values of a range or logrange: more than any sweep runs, and few enough that
-#: the cases are built and checked at once
-MAX_RANGE_VALUES = 10_000
-
-
-def _range(what: str) -> dict:
-    return {
-        "start": Key("float", None, "(key's)", f"first value of the {what}"),
-        "stop": Key("float", None, "(key's)", f"last value (included) of the {what}"),
-        "num": Key("int", None, "", "number of values", minimum=1, maximum=MAX_RANGE_VALUES),
-    }
-
-
-SWEEP_SCHEMA: dict = {
-    "sweep": {
-        "base": Key(
-            "path",
-            None,
-            "",
-            "model config file (TOML or YAML), relative to the "
-            "sweep file; or give an inline [sweep.model] table",
-        ),
-        "model": ANY_TABLE,
-        "scatter": Key(
-            "path",
-            None,
-            "",
-            "wave scatter diagram (CSV of significant_height, peak_period, "
-            "probability; relative to the sweep file): one case per cell, the cell's Hs "
-            "and Tp written into environment.waves (instead of [[sweep.parameters]])",
-        ),
-        "parameters": [
-            {
-                "key": Key(
-                    "str",
-                    REQUIRED,
-                    "",
-                    "dotted model-config key holding a number, e.g. "
-                    "`environment.current.surface_speed`; an entry of an array of "
-                    "tables by its index, `riser.supports.0.stiffness`",
-                ),
-                "index": Key(
-                    "int",
-                    None,
-                    "",
-                    "entry of a list key (0, 1, 2 = x, y, z of a "
-                    "vector such as `riser.top.position`)",
-                    minimum=0,
-                ),
-                "values": Key("floats", None, "(key's)", "the values"),
-                "range": _range("linear range (numpy.linspace)"),
-                "logrange": _range("geometric range (numpy.geomspace)"),
-            }
-        ],
-        "combine": Key(
-            "str",
-            "product",
-            "",
-            "`product`: every combination, one dimension per "
-            "parameter; `zip`: the i-th values of all parameters together, one "
-            "`case` dimension",
-            choices=("product", "zip"),
-        ),
-        "responses": {
-            "window": interval(
-                "[t_start, t_end] the responses are taken over, "
-                "after the start-up transient; default the last half of "
-                "simulation.duration",
-                minimum=0.0,
-            ),
-            "keep": Key(
-                "strs",
-                None,
-                "",
-                "responses to keep (default all; see the responses table)",
-                choices=tuple(RESPONSES),
-            ),
-            "save_time_series": Key(
-                "bool",
-                False,
-                "",
-                "also keep each case's displacements and effective tension over the window",
-            ),
-        },
-        "execution": {
-            "chunk_cases": Key(
-                "int",
-                16,
-                "",
-                "cases per compiled, vmapped chunk (a task on "
-                "Dask; the unit of progress and of --resume)",
-                minimum=1,
-            ),
-            "shard": Key(
-                "bool",
-                True,
-                "",
-                "split each chunk's cases over the local devices "
-                "when there are several (GPUs, or forced host devices)",
-            ),
-            "case_results": Key(
-                "bool",
-                False,
-                "",
-                "also run each case as vivjax run does and write its result file into "
-                "`<output stem>_cases/case_<i>.h5` (the input of vivjax post, e.g. the "
-                "fatigue of a scatter diagram)",
-            ),
-        },
-    }
-}
-
-#: the most cases of one sweep: each case's config and model are built and kept before the
-#: first chunk runs (about 70 kB per case at 100 segments, so 20 000 cases take 1.4 GB)
-MAX_CASES = 20_000
-
-#: arrays of (cases, outputs, nodes, 3) float64 a chunk holds at once: the positions and
-#: velocities of the window's saved states and as many working arrays of the responses
-CHUNK_QUANTITIES = 4
-
-#: the fraction of the machine's memory a chunk may take
-CHUNK_MEMORY_FRACTION = 0.5
-
-_NUMBER_KINDS = ("float", "int", "coefficient", "number_or_str")
-_LIST_KINDS = ("vec3", "floats")
-_RUN_TABLES = ("simulation", "statics")
-_ALLOWED = (
-    "a swept key holds a number: a float or integer key, one entry of a list key "
-    "(with index), or a coefficient the base config gives as a number"
-)
-
-
-def _number_keys(node, prefix: str = "") -> list[str]:
-    """Every dotted model-config key that can be swept (arrays of tables at entry 0)."""
-    out = []
-    for name, spec in node.items():
-        full = f"{prefix}{name}"
-        if spec is ANY_TABLE or (not prefix and name in _RUN_TABLES):
-            continue
-        if isinstance(spec, dict):
-            out += _number_keys(spec, full + ".")
-        elif isinstance(spec, list):
-            out += _number_keys(spec[0], full + ".0.")
-        elif spec.kind in _NUMBER_KINDS + _LIST_KINDS:
-            out.append(full)
-    return out
-
-
-NUMBER_KEYS: tuple[str, ...] = tuple(_number_keys(MODEL_SCHEMA))
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One swept key: its dotted ``key`` (and ``index`` into a list key), the values, the
-    path into the config data, and the model schema's kind, unit and description."""
-
-    key: str
-    index: int | None
-    values: tuple
-    path: tuple
-    kind: str
-    unit: str
-    doc: str
-
-    @property
-    def name(self) -> str:
-        """The coordinate name: the key, with ``[index]`` for an entry of a list key."""
-        return self.key if self.index is None else f"{self.key}[{self.index}]"
-
-    def __len__(self) -> int:
-        return len(self.values)
-
-
-@dataclass(frozen=True)
-class Sweep:
-    """A validated sweep: its text, the base model config, the parameters and settings."""
-
-    text: str
-    fmt: str
-    source: str
-    folder: str
-    base_text: str
-    base_source: str
-    base_file: str | None  # the base model config file; None for an inline [sweep.model]
-    base: Config
-    base_raw: dict = field(repr=False)
-    parameters: tuple[Parameter, ...]
-    combine: str
-    window: tuple[float, float]
-    keep: tuple[str, ...]
-    save_time_series: bool
-    chunk_cases: int
-    shard: bool
-    scatter: str | None = None  # the scatter diagram file, when the cases are its cells
-    case_results: bool = False
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        """Case dimensions: one per parameter (product) or (cases,) (zip)."""
-        if self.combine == "zip":
-            return (len(self.parameters[0]),)
-        return tuple(len(p) for p in self.parameters)
-
-    @property
-    def n_cases(self) -> int:
-        return math.prod(self.shape)
-
-    @property
-    def n_chunks(self) -> int:
-        return -(-self.n_cases // self.chunk_cases)
-
-    def chunk(self, i: int) -> range:
-        """The flat case indices of chunk ``i``."""
-        return range(i * self.chunk_cases, min((i + 1) * self.chunk_cases, self.n_cases))
-
-    def case_values(self, c: int) -> tuple:
-        """The parameters' values of flat case ``c`` (product: C order, the first parameter
-        varying slowest)."""
-        if self.combine == "zip":
-            return tuple(p.values[c] for p in self.parameters)
-        where = np.unravel_index(c, self.shape)
-        return tuple(p.values[int(i)] for p, i in zip(self.parameters, where, strict=True))
-
-    def case_raw(self, c: int) -> dict:
-        """The base config's plain data with case ``c``'s values written in."""
-        return apply_values(self.base_raw, self.base.data, self.parameters, self.case_values(c))
-
-    def case_config(self, c: int) -> Config:
-        return config_from_dict(self.case_raw(c), self.base.base_dir)
-
-    def describe(self, c: int) -> str:
-        """``key = value, ...`` of case ``c``."""
-        return ", ".join(
-            f"{p.name} = {v:g}" for p, v in zip(self.parameters, self.case_values(c), strict=True)
-        )
-
-    def payload(self) -> dict:
-        """What a worker needs to run chunks of this sweep (:func:`sweep_from_payload`): the
-        validated sweep itself, so a worker reads no file and validates nothing again."""
-        return {"sweep": self}
-
-    @property
-    def duration(self) -> float:
-        return float(self.base.data["simulation"]["duration"])
-
-    @property
-    def output_interval(self) -> float:
-        return float(self.base.data["simulation"]["output_interval"])
-
-    def window_outputs(self) -> tuple[int, int]:
-        """(first, count): the window's outputs are k * output_interval for k in
-        first .. first + count - 1 (k >= 1)."""
-        return window_outputs(self.window, self.output_interval)
-
-
-def window_outputs(window, output_interval: float) -> tuple[int, int]:
-    first = max(1, math.ceil(window[0] / output_interval - 1e-9))
-    last = math.floor(window[1] / output_interval + 1e-9)
-    return first, last - first + 1
-
-
-def apply_values(base_raw: dict, base_data: dict, parameters, values) -> dict:
-    """A deep copy of ``base_raw`` with each parameter's value written at its path (a list
-    entry starting from the base value, the default filled in where the raw data lacks it)."""
-    raw = copy.deepcopy(base_raw)
-    for p, value in zip(parameters, values, strict=True):
-        node, data = raw, base_data
-        for part in p.path[:-1]:
-            node = node[part] if isinstance(part, int) else node.setdefault(part, {})
-            data = data[part]
-        last = p.path[-1]
-        if p.index is None:
-            node[last] = value
-        else:
-            entries = list(node.get(last, data[last]))
-            entries[p.index] = value
-            node[last] = entries
-    return raw
-
-
-def _given(table) -> bool:
-    return isinstance(table, dict) and len(table) > 0
-
-
-def _structure_checks(raw: dict):
-    """Rules of the sweep table itself (run after the keys are valid)."""
-    raw_sweep = raw.get("sweep", {}) if isinstance(raw, dict) else {}
-    raw_params = raw_sweep.get("parameters", []) if isinstance(raw_sweep, dict) else []
-
-    def checks(data, add):
-        s = data["sweep"]
-        if s["base"] is None and s["model"] is None:
-            add(
-                'sweep: give the base model, either base = "riser.toml" (a model config '
-                "file) or an inline [sweep.model] table"
-            )
-        if s["base"] is not None and s["model"] is not None:
-            add("sweep.base and sweep.model: give one base model, not both")
-        if not s["parameters"]:
-            add(
-                "sweep.parameters: at least one [[sweep.parameters]] table (key and values) "
-                "is needed"
-            )
-        for i, p in enumerate(s["parameters"]):
-            where = f"sweep.parameters.{i}"
-            r = raw_params[i] if i < len(raw_params) and isinstance(raw_params[i], dict) else {}
-            given = [
-                k
-                for k in ("values", "range", "logrange")
-                if (k == "values" and "values" in r) or (k != "values" and _given(r.get(k)))
-            ]
-            if len(given) != 1:
-                got = f" (got {' and '.join(given)})" if given else ""
-                add(f"{where}: give exactly one of values, range and logrange{got}")
-                continue
-            kind = given[0]
-            if kind != "values":
-                rng = p[kind]
-                missing = [k for k in ("start", "stop", "num") if rng[k] is None]
-                if missing:
-                    add(f"{where}.{kind}: needs start, stop and num (missing {', '.join(missing)})")
-                elif kind == "logrange" and (rng["start"] <= 0 or rng["stop"] <= 0):
-                    add(f"{where}.logrange = {show(r.get(kind))}: start and stop must be > 0")
-        lengths = [
-            _count(p, raw_params[i] if i < len(raw_params) else {})
-            for i, p in enumerate(s["parameters"])
-        ]
-        if s["combine"] == "zip" and len(set(n for n in lengths if n is not None)) > 1:
-            first = lengths[0]
-            for i, n in enumerate(lengths[1:], start=1):
-                if n is not None and n != first:
-                    add(
-                        f"sweep.parameters.{i}: {n} values, but sweep.parameters.0 has "
-                        f"{first}; combine = 'zip' needs the same number of values in each"
-                    )
-        seen = {}
-        for i, p in enumerate(s["parameters"]):
-            ident = (p["key"], p["index"])
-            if ident in seen:
-                name = p["key"] if p["index"] is None else f"{p['key']}[{p['index']}]"
-                add(
-                    f"sweep.parameters.{i}: the same key as sweep.parameters.{seen[ident]} ({name})"
-                )
-            seen.setdefault(ident, i)
-        keep = s["responses"]["keep"]
-        if keep is not None and not keep:
-            add("sweep.responses.keep = []: name at least one response (or leave keep out for all)")
-
-    return checks
-
-
-def _count(p: dict, raw_p) -> int | None:
-    if isinstance(raw_p, dict) and "values" in raw_p and p["values"] is not None:
-        return len(p["values"])
-    for kind in ("range", "logrange"):
-        if isinstance(raw_p, dict) and _given(raw_p.get(kind)) and p[kind]["num"] is not None:
-            return p[kind]["num"]
-    return None
-
-
-def _values(p: dict) -> list[float]:
-    if p["values"] is not None:
-        return list(p["values"])
-    for kind, space in (("range", np.linspace), ("logrange", np.geomspace)):
-        r = p[kind]
-        if r["num"] is not None:
-            return [float(x) for x in space(r["start"], r["stop"], r["num"])]
-    raise AssertionError("checked by _structure_checks")
-
-
-def _source_of_values(p: dict) -> str:
-    return (
-        "values"
-        if p["values"] is not None
-        else ("range" if p["range"]["num"] is not None else "logrange")
-    )
-
-
-def _kind_words(spec: Key) -> str:
-    if spec.kind == "bool":
-        return "true or false"
-    if spec.kind in ("str", "path"):
-        allowed = f" (one of {', '.join(repr(c) for c in spec.choices)})" if spec.choices else ""
-        return f"a string{allowed}"
-    if spec.kind == "strs":
-        return "a list of strings"
-    if spec.kind == "node":
-        return "a node ('top', 'bottom' or a node index)"
-    return spec.kind
-
-
-def _resolve(p: dict, where: str, base_data: dict, add):
-    """(path, Key, base value) of a parameter's key, or None after ``add``-ing why not."""
-    key, index = p["key"], p["index"]
-    parts = key.split(".")
-    data: Any  # the base config at path: a table, an array of tables, a value or None
-    node, data, path = MODEL_SCHEMA, base_data, []
-    for n, part in enumerate(parts):
-        above = ".".join(parts[:n])
-        if isinstance(node, list):
-            if not part.isdigit():
-                add(
-                    f"{where}.key = {key!r}: {above} is an array of tables; name the entry by "
-                    f"its index, as in {above}.0.{part}"
-                )
-                return None
-            i = int(part)
-            entries = data if isinstance(data, list) else []
-            if i >= len(entries):
-                add(
-                    f"{where}.key = {key!r}: the base config has {len(entries)} [[{above}]] "
-                    f"entr{'y' if len(entries) == 1 else 'ies'} (indices from 0)"
-                )
-                return None
-            node, data = node[0], entries[i]
-            path.append(i)
-            continue
-        if not isinstance(node, dict) or part not in node:
-            local = [k for k in node] if isinstance(node, dict) else []
-            close = difflib.get_close_matches(part, local, n=1)
-            if close:
-                hint = f" (did you mean '{'.'.join(parts[:n] + close)}'?)"
-            else:
-                best = difflib.get_close_matches(key, NUMBER_KEYS, n=1)
-                hint = f" (did you mean '{best[0]}'?)" if best else ""
-            add(f"{where}.key = {key!r}: unknown model-config key{hint}")
-            return None
-        node = node[part]
-        path.append(part)
-        data = data.get(part) if isinstance(data, dict) else None
-    if parts[0] in _RUN_TABLES:
-        add(
-            f"{where}.key = {key!r}: a run setting, not a model parameter; the cases of a sweep "
-            "share [simulation] and [statics] (set them in the base config)"
-        )
-        return None
-    if node is ANY_TABLE or isinstance(node, dict | list):
-        inside = [k for k in NUMBER_KEYS if k.startswith(key + ".")]
-        hint = f" such as '{inside[0]}'" if inside else ""
-        add(f"{where}.key = {key!r}: a table, not a number; name a key inside it{hint}")
-        return None
-    spec: Key = node
-    if spec.kind not in _NUMBER_KINDS + _LIST_KINDS:
-        add(f"{where}.key = {key!r}: holds {_kind_words(spec)}, not a number; {_ALLOWED}")
-        return None
-    if spec.kind in _LIST_KINDS:
-        size = 3 if spec.kind == "vec3" else (len(data) if isinstance(data, list) else None)
-        if spec.kind == "floats" and size is None:
-            add(
-                f"{where}.key = {key!r}: the base config does not set this list; set it there "
-                "to sweep one of its entries"
-            )
-            return None
-        if index is None:
-            which = "0, 1 or 2 (x, y, z)" if spec.kind == "vec3" else f"0 to {size - 1}"
-            add(
-                f"{where}.key = {key!r}: holds a list of {size} numbers; give index = {which} "
-                "for the entry to sweep"
-            )
-            return None
-        if index >= size:
-            add(f"{where}.index = {index}: {key} has {size} entries (indices 0 to {size - 1})")
-            return None
-        if data is None:
-            add(
-                f"{where}.key = {key!r}: the base config does not set this vector; set it "
-                "there to sweep one of its entries"
-            )
-            return None
-    else:
-        if index is not None:
-            add(f"{where}.index = {index}: {key} holds one number; leave index out")
-            return None
-        if spec.kind in ("coefficient", "number_or_str") and isinstance(data, str):
-            add(
-                f"{where}.key = {key!r}: the base config gives it as {data!r} (a table), not a "
-                "number; only a coefficient given as a number can be swept"
-            )
-            return None
-    if (
-        path[:2] == ["environment", "current"]
-        and base_data["environment"]["current"]["profile"] == "none"
-    ):
-        add(
-            f"{where}.key = {key!r}: the base config's environment.current.profile is 'none', "
-            "which has no current to change; set the profile in the base config"
-        )
-        return None
-    return tuple(path), spec
-
-
-def _checked_values(values, spec: Key, key: str, where: str, add) -> tuple | None:
-    entry = Key(
-        "float",
-        None,
-        spec.unit,
-        minimum=spec.minimum,
-        exclusive_minimum=spec.exclusive_minimum,
-        maximum=spec.maximum,
-    )
-    checker = entry if spec.kind in _LIST_KINDS else spec
-    out = []
-    for x in values:
-        if spec.kind == "int":
-            if not float(x).is_integer():
-                add(f"{where}: {key} = {x!r}: expected an integer")
-                return None
-            x = int(x)
-        value, problem = check_value(checker, x, key.split("."))
-        if problem:
-            add(f"{where}: {problem}")
-            return None
-        out.append(value)
-    return tuple(out)
 
 
 def _model_problem_lines(err: ConfigError, prefix: str) -> list[str]:
@@ -648,8 +99,8 @@ def parse_sweep(
     """
     raw = parse_text(text, fmt, source)
     folder = Path(folder)
-    raw = _with_scatter(raw, folder, source)
-    data = validate(SWEEP_SCHEMA, raw, _structure_checks(raw), source=source)["sweep"]
+    raw = with_scatter(raw, folder, source)
+    data = validate(SWEEP_SCHEMA, raw, structure_checks(raw), source=source)["sweep"]
     if data["base"] is not None:
         base_path = folder / data["base"]
         if base_text is None:
@@ -675,12 +126,12 @@ def parse_sweep(
     params = []
     for i, p in enumerate(data["parameters"]):
         where = f"sweep.parameters.{i}"
-        found = _resolve(p, where, base_data, problems.append)
+        found = resolve_parameter(p, where, base_data, problems.append)
         if found is None:
             continue
         path, spec = found
-        values = _checked_values(
-            _values(p), spec, p["key"], f"{where}.{_source_of_values(p)}", problems.append
+        values = checked_values(
+            parameter_values(p), spec, p["key"], f"{where}.{values_source(p)}", problems.append
         )
         if values is not None:
             params.append(
@@ -710,7 +161,7 @@ def parse_sweep(
             f"simulation.output_interval = {interval:g} s; needs at least 4"
         )
     if not problems and params:
-        problems += _case_count_problems(params, data["combine"])
+        problems += case_count_problems(params, data["combine"])
     if problems:
         raise ConfigError(problems, source)
     keep = data["responses"]["keep"]
@@ -738,93 +189,6 @@ def parse_sweep(
     return sweep
 
 
-def _with_scatter(raw, folder: Path, source: str):
-    """``raw`` with a ``sweep.scatter`` diagram's cells as two zipped parameters (Hs, Tp)."""
-    s = raw.get("sweep") if isinstance(raw, dict) else None
-    if not isinstance(s, dict) or not isinstance(s.get("scatter"), str):
-        return raw
-    from vivjax.io.scatter import SCATTER_KEYS, read_scatter
-
-    if s.get("parameters"):
-        raise ConfigError(
-            "sweep.scatter and sweep.parameters: give the cases either as a scatter diagram "
-            "or as [[sweep.parameters]], not both",
-            source,
-        )
-    if s.get("combine", "zip") != "zip":
-        raise ConfigError(
-            f"sweep.combine = {s['combine']!r}: a scatter diagram's cells are a case list; "
-            "leave combine out (or 'zip')",
-            source,
-        )
-    diagram = read_scatter(folder / s["scatter"])
-    raw = copy.deepcopy(raw)
-    raw["sweep"]["combine"] = "zip"
-    raw["sweep"]["parameters"] = [
-        {"key": SCATTER_KEYS[0], "values": list(diagram.significant_height)},
-        {"key": SCATTER_KEYS[1], "values": list(diagram.peak_period)},
-    ]
-    return raw
-
-
-def _case_count_problems(params, combine: str) -> list[str]:
-    """The line refusing more than :data:`MAX_CASES` cases, naming the axes (or none)."""
-    if combine == "zip":
-        count, axes = len(params[0]), f"zip of {len(params[0])} values each"
-    else:
-        count = math.prod(len(p) for p in params)
-        axes = " x ".join(f"{p.name} ({len(p)} values)" for p in params)
-    if count <= MAX_CASES:
-        return []
-    return [
-        f"sweep.parameters: {axes} gives {count} cases; at most {MAX_CASES} per sweep "
-        "(every case's model is built before the first chunk): use fewer values or split "
-        "the sweep into several files"
-    ]
-
-
-def chunk_memory(sweep: Sweep) -> int:
-    """Bytes a chunk holds at once, estimated as chunk_cases x outputs of the window x
-    nodes x 3 x 8 B x :data:`CHUNK_QUANTITIES`."""
-    nodes = int(sweep.base.data["riser"]["segments"]) + 1
-    outputs = sweep.window_outputs()[1]
-    return sweep.chunk_cases * outputs * nodes * 3 * 8 * CHUNK_QUANTITIES
-
-
-def machine_memory() -> int | None:
-    """The machine's physical memory in bytes (None where the system does not say)."""
-    try:
-        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
-    except (AttributeError, ValueError, OSError):
-        return None
-
-
-def _gb(n: float) -> str:
-    return f"{n / 1e9:.3g} GB"
-
-
-def check_chunk_memory(sweep: Sweep, memory: int | None = None) -> None:
-    """Refuse a chunk (:func:`chunk_memory`) larger than :data:`CHUNK_MEMORY_FRACTION` of
-    ``memory`` (default: :func:`machine_memory`), naming ``sweep.execution.chunk_cases``,
-    its value and the largest that fits. **Raises:** :class:`ConfigError`."""
-    memory = machine_memory() if memory is None else memory
-    if not memory:
-        return
-    need, limit = chunk_memory(sweep), CHUNK_MEMORY_FRACTION * memory
-    if need <= limit:
-        return
-    per_case = need / sweep.chunk_cases
-    nodes = int(sweep.base.data["riser"]["segments"]) + 1
-    outputs = sweep.window_outputs()[1]
-    raise ConfigError(
-        f"sweep.execution.chunk_cases = {sweep.chunk_cases}: a chunk needs about "
-        f"{_gb(need)} ({sweep.chunk_cases} cases x {outputs} outputs x {nodes} nodes x 3 x "
-        f"8 B x {CHUNK_QUANTITIES}); at most {max(1, int(limit // per_case))} on this "
-        f"machine ({CHUNK_MEMORY_FRACTION:g} of its {_gb(memory)} of memory)",
-        sweep.source,
-    )
-
-
 def _check_cases(sweep: Sweep, shown: int = 3) -> None:
     """Every case against the model schema's rules (for example inner < outer diameter)."""
     problems: list[str] = []
@@ -850,16 +214,3 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     raw_text_fmt = read_config_file(path, "sweep config")
     return parse_sweep(raw_text_fmt[1], raw_text_fmt[2], path.parent, str(path))
-
-
-def sweep_markdown() -> str:
-    """The sweep config reference and the responses, as Markdown tables."""
-    rows = ["| response | per | units | meaning |", "|---|---|---|---|"]
-    for name, (dim, units, doc) in RESPONSES.items():
-        rows.append(f"| `{name}` | {dim or 'case'} | {units} | {doc} |")
-    series = ["| time series | per | units | meaning |", "|---|---|---|---|"]
-    for name, (dim, units, doc) in TIME_SERIES.items():
-        series.append(f"| `time_series/{name}` | time, {dim} | {units} | {doc} |")
-    return (
-        schema_markdown(SWEEP_SCHEMA) + "\n" + "\n".join(rows) + "\n\n" + "\n".join(series) + "\n"
-    )
