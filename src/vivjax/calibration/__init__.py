@@ -6,7 +6,14 @@ Modules, each importing only those before it (no cycles, no imports inside funct
 - :mod:`~vivjax.calibration.setups`: towing-tank set-ups as models, sensor observations
   (records: :mod:`vivjax.io.records`, CSV import :mod:`vivjax.io.record_csv`);
 - :mod:`~vivjax.calibration.modal`: modal analysis of flexible-riser responses;
-- :mod:`~vivjax.calibration.losses`: residual vectors of runs and batches of runs;
+- :mod:`~vivjax.calibration.samples`: the measured samples a loss uses (window, thinning,
+  padding);
+- :mod:`~vivjax.calibration.solves`: the solve settings and the solves of one run;
+- :mod:`~vivjax.calibration.rigid_residuals` and
+  :mod:`~vivjax.calibration.flexible_residuals`: the residual vectors of rigid-cylinder and
+  flexible-riser runs;
+- :mod:`~vivjax.calibration.losses`: batches of runs and their residuals (re-exporting the
+  residuals, solves and samples);
 - :mod:`~vivjax.calibration.config`: the calibration config (schema, rules, loading);
 - :mod:`~vivjax.calibration.problem`: records to batches, the loss and its gradient;
 - :mod:`~vivjax.calibration.groups`: the runs of a fit in chunks and groups, per-run
@@ -20,7 +27,9 @@ Modules, each importing only those before it (no cycles, no imports inside funct
 - :mod:`~vivjax.calibration.synth`: synthetic records (the synth config);
 - :mod:`~vivjax.calibration.prediction`: predictions from fitted tables (the free
   response curve of a spring-mounted cylinder);
-- :mod:`~vivjax.calibration.commands`: ``vivjax calibrate`` and ``vivjax synth``.
+- :mod:`~vivjax.calibration.commands`: ``vivjax calibrate`` and ``vivjax synth`` as
+  functions (``calibrate_command``, ``calibrate_main``, ``synth_command``,
+  ``synth_main``); the command line itself is :mod:`vivjax._cli`.
 
 The public names below are loaded on first use (PEP 562), so importing this package or
 one of its modules imports only what that needs.

@@ -9,7 +9,12 @@
   spectral fatigue (narrow-band, Dirlik).
 - :mod:`~vivjax.post.envelopes`: min/mean/max along the riser, RMS A/D, range graphs;
   :mod:`~vivjax.post.plots`: figures of a result file.
-- :mod:`~vivjax.post.command` and :mod:`~vivjax.post.fatigue_config`: ``vivjax post``.
+- :mod:`~vivjax.post.command` and :mod:`~vivjax.post.fatigue_config`: ``vivjax post``,
+  from the load cases (:mod:`~vivjax.post.load_cases`: a result file's window and its
+  rebuilt model) through the hot spots (:mod:`~vivjax.post.hot_spots`: joints, stresses
+  around the section, damage rates) and the envelopes (:mod:`~vivjax.post.case_envelopes`)
+  to POST.h5 (:mod:`~vivjax.post.post_file`: its writer and reader) and its figures
+  (:mod:`~vivjax.post.figures`).
 
 Imports :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers` and
 :mod:`vivjax.io`; never calibration. The public names below (``__all__``) are loaded on

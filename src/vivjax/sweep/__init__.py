@@ -1,6 +1,8 @@
 """Parameter sweeps: many cases of one model, vmapped in chunks, on one machine or on Dask.
 
-A sweep config (``[sweep]``, :mod:`vivjax.sweep.config`) names a base model config and
+A sweep config (``[sweep]``, :mod:`vivjax.sweep.config`; its schema
+:mod:`vivjax.sweep.schema`, parameters :mod:`vivjax.sweep.parameters`, the validated sweep
+and its cases :mod:`vivjax.sweep.cases`) names a base model config and
 the numeric keys to vary; each case is the base config with its values applied. The cases
 run in chunks of ``chunk_cases``: every chunk is one compiled, vmapped function that
 integrates the dynamics and reduces the states to responses (:mod:`vivjax.sweep.responses`)
