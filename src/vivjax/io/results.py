@@ -165,6 +165,29 @@ def _read(f, name: str, units: dict, sl=None) -> np.ndarray:
     return ds[sl] if sl is not None else ds[...]
 
 
+def open_hdf5(path: Path, what: str, kind: str = "HDF5 file") -> h5py.File:
+    """``path`` opened for reading; :class:`~vivjax.io.schema.ConfigError` naming ``what``
+    (the kind of file, for the message) when it does not exist or is not HDF5."""
+    if not path.is_file():
+        raise ConfigError(f"{what} {str(path)!r} does not exist")
+    try:
+        return h5py.File(path, "r")
+    except OSError as err:
+        raise ConfigError(f"{path}: not an {kind} ({err})") from None
+
+
+def reader_with_units(f: h5py.File, units: dict[str, str]):
+    """``read(name)``: the dataset ``name`` of ``f`` as an array, its ``units`` recorded in
+    ``units``."""
+
+    def read(name: str):
+        ds = f[name]
+        units[name] = attr_text(ds.attrs.get("units", ""))
+        return ds[()]
+
+    return read
+
+
 def _quantities(f, static: bool, keys, units: dict, sl=None) -> Quantities:
     values = {}
     for key in keys:
@@ -205,13 +228,7 @@ def read_result(
     for the partial file of a run (with ``check``).
     """
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"result file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ConfigError(f"{path}: not an HDF5 result file ({err})") from None
-    with f:
+    with open_hdf5(path, "result file", "HDF5 result file") as f:
         return _read_open(f, path, quantities, outputs, dynamic, check, why)
 
 

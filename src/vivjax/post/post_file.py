@@ -31,7 +31,7 @@ import numpy as np
 
 from vivjax._version import __version__
 from vivjax.io.files import atomic_write
-from vivjax.io.results import attr_text
+from vivjax.io.results import attr_text, open_hdf5, reader_with_units
 from vivjax.io.results_file import put_dataset, put_scale
 from vivjax.io.schema import ConfigError
 
@@ -334,19 +334,9 @@ def read_post(path) -> PostResult:
     **Raises:** :class:`~vivjax.io.schema.ConfigError` naming the file for one that does
     not exist, is not HDF5 or is not a POST.h5 file (no ``/envelopes``)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"post-processing file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ConfigError(f"{path}: not an HDF5 file ({err})") from None
+    f = open_hdf5(path, "post-processing file")
     units: dict[str, str] = {}
-
-    def read(name):
-        ds = f[name]
-        units[name] = attr_text(ds.attrs.get("units", ""))
-        return ds[()]
-
+    read = reader_with_units(f, units)
     with f:
         if "envelopes" not in f or "load_cases" not in f:
             raise ConfigError(f"{path}: not a file of vivjax post (no /envelopes or /load_cases)")

@@ -58,7 +58,7 @@ from vivjax.io.files import (
     remove_tree,
     save_arrays,
 )
-from vivjax.io.results import attr_text
+from vivjax.io.results import attr_text, open_hdf5, reader_with_units
 from vivjax.io.results_file import (
     ResumeError,
     changed_input,
@@ -414,19 +414,9 @@ def read_sweep(path) -> SweepResult:
     from vivjax.io.schema import ConfigError
 
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep file {str(path)!r} does not exist")
-    try:
-        f = h5py.File(path, "r")
-    except OSError as err:
-        raise ConfigError(f"{path}: not an HDF5 file ({err})") from None
+    f = open_hdf5(path, "sweep file")
     units: dict[str, str] = {}
-
-    def read(name):
-        ds = f[name]
-        units[name] = attr_text(ds.attrs.get("units", ""))
-        return ds[()]
-
+    read = reader_with_units(f, units)
     with f:
         if "case_ok" not in f or "combine" not in f.attrs:
             raise ConfigError(f"{path}: not a sweep file of vivjax sweep (no /case_ok)")
