@@ -147,8 +147,8 @@ def test_cf_il_twin_recovers_cd_cm_cl_and_flags_cdt(cf_il):
 
 # --- inclined cylinders: the record attribute, the set-up, a table with an inclination axis --
 
-INCLINATION_GRID = (50.0, 70.0, 90.0)  # the table axis: the flow angle 90 - theta, deg
-CD_INCLINED = (0.85, 1.0, 1.15)  # truth at the flow angles above
+INCLINATION_GRID = (0.0, 20.0, 40.0)  # the table axis: theta from normal flow, deg
+CD_INCLINED = (1.15, 1.0, 0.85)  # truth at the inclinations above
 
 
 def inclined_record(runs, dof="fixed") -> Record:
@@ -187,7 +187,7 @@ def forces(model, state):
 def test_inclined_fixed_cylinder_drag_follows_the_cross_flow_principle(tmp_path):
     """Fixed cylinder inclined by theta in steady uniform flow U: by the independence
     (cross-flow) principle the normal force is 0.5 rho CD D L (U cos theta)^2 along the
-    normal part of the flow, with CD read at the flow angle 90 - theta; the tangential
+    normal part of the flow, with CD read at the inclination theta; the tangential
     drag 0.5 rho CDt pi D L (U sin theta)^2 acts along the axis. Their x and z components
     in closed form; the lift direction stays +y."""
     from vivjax.io.tables import save_tables
@@ -204,7 +204,7 @@ def test_inclined_fixed_cylinder_drag_follows_the_cross_flow_principle(tmp_path)
     cdt, speed = 0.04, 1.3
     hydro = {"drag_normal": str(tmp_path / "cd.h5"), "drag_tangential": cdt}
     t = np.linspace(0.0, 1.0, 11)
-    for theta, cd in zip((40.0, 20.0, 0.0), CD_INCLINED, strict=True):
+    for theta, cd in zip(INCLINATION_GRID, CD_INCLINED, strict=True):
         run = Run(name="u", time=t, tow_speed=speed, inclination_deg=theta)
         (model,), notes = rigid_cylinder_model(inclined_record([run]), [run], hydro)
         anchor = np.asarray(model.boundary.anchor)
@@ -225,7 +225,7 @@ def test_inclined_fixed_cylinder_drag_follows_the_cross_flow_principle(tmp_path)
 def inclined_campaign(tmp, thetas, name):
     """A fixed-cylinder record with runs at the inclinations ``thetas`` whose normal
     Reynolds numbers U cos(theta) D / nu are the table's grid points, made by vivjax
-    synth from the truth table CD(Re, flow angle)."""
+    synth from the truth table CD(Re, inclination)."""
     from vivjax.io.tables import save_tables
     from vivjax.physics.coefficients import CoefficientTable
 
@@ -293,15 +293,16 @@ def test_inclined_twin_recovers_cd_on_the_inclination_axis(tmp_path):
 
 @pytest.mark.slow
 def test_normal_flow_record_flags_the_inclination_axis(tmp_path):
-    """Runs in normal flow only: the table is read at the flow angle 90 deg, so no
-    residual depends on its entries at 50 and 70 deg; the uncertainty says so."""
+    """Runs in normal flow only: the table is read at the inclination 0 deg, so no
+    residual depends on its entries at 20 and 40 deg; the uncertainty says so."""
     truth, problem = inclined_campaign(tmp_path, (0.0,), "normal")
     result = fit(problem, progress=False)
     fitted = np.asarray(result.values["drag_normal"]).reshape(len(REYNOLDS), -1)
-    np.testing.assert_allclose(fitted[:, -1], np.asarray(truth.values)[:, -1], rtol=0.03)
+    np.testing.assert_allclose(fitted[:, 0], np.asarray(truth.values)[:, 0], rtol=0.03)
     u = fit_uncertainty(problem, result.values)
-    assert u.identified.reshape(len(REYNOLDS), -1).tolist() == [[False, False, True]] * 2
-    assert "not identified: drag_normal[0, 0] (no residual depends on it)" in u.warnings
+    assert u.identified.reshape(len(REYNOLDS), -1).tolist() == [[True, False, False]] * 2
+    assert "not identified: drag_normal[0, 1] (no residual depends on it)" in u.warnings
+    assert "not identified: drag_normal[0, 2] (no residual depends on it)" in u.warnings
 
 
 def test_inclined_cf_il_run_is_refused_in_one_line():
@@ -398,7 +399,7 @@ tolerance = 1e-12
 def test_shipped_inclined_campaign_is_the_cross_flow_principle_of_its_truth():
     """calibration/rigid_cylinder/fixed_inclined.h5 (run_campaign.py --case fixed_inclined):
     each run's mean drag is 0.5 rho CD D L (U cos theta)^2 cos theta, CD the truth table's
-    at the normal Re and the flow angle 90 - theta, within its 2 % noise; the runs' normal
+    at the normal Re and the inclination theta, within its 2 % noise; the runs' normal
     Re are the fitted table's grid."""
     import tomllib
     from pathlib import Path
@@ -416,7 +417,7 @@ def test_shipped_inclined_campaign_is_the_cross_flow_principle_of_its_truth():
         normal = run.tow_speed * math.cos(theta)
         re = normal * D / NU
         assert min(abs(re / g - 1.0) for g in grid["reynolds"]) < 1e-9
-        cd = float(truth(re, inclination_deg=90.0 - run.inclination_deg))
+        cd = float(truth(re, inclination_deg=run.inclination_deg))
         drag = 0.5 * RHO * cd * D * L * normal**2 * math.cos(theta)
         n = run.force_drag.size
         assert np.mean(run.force_drag) == pytest.approx(drag, rel=5 * 0.02 / math.sqrt(n))

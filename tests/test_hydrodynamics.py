@@ -235,13 +235,18 @@ def test_waves_load_a_fixed_segment():
 
 
 def test_inclination_and_aspect_ratio_reach_the_drag():
+    import jax
+
     from vivjax.physics.coefficients import aspect_ratio_factor
     from vivjax.physics.hydrodynamics import flow_inclination
 
     np.testing.assert_allclose(
         flow_inclination(jnp.asarray([1.0, 1.0, 0.0, 0.0]), jnp.asarray([0.0, 1.0, 1.0, 0.0])),
-        [90.0, 45.0, 0.0, 90.0],
+        [0.0, 45.0, 90.0, 0.0],
     )
+    # finite gradients where there is no flow (the jnp.where guard)
+    grad = jax.grad(flow_inclination, argnums=(0, 1))(0.0, 0.0)
+    assert np.all(np.isfinite(grad))
     text = fixed_segment("none")
     _, model, _ = model_from(text)
     _, short, _ = model_from(

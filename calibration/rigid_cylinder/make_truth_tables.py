@@ -28,14 +28,14 @@ forced cross-flow tests (Gopalkrishnan, MIT PhD thesis 1993; docs/references.md
 #gopalkrishnan-forced-vibration). Its numbers are a modelling choice, not data; unlike the
 measured maps it stays positive (0.33 to 2.0 on the grid), so a log transform may be used.
 
-``truth_cd_inclined.h5``: a SYNTHETIC drag table CD(Re, flow angle) for the inclined
-fixed-cylinder campaign, on the flow angles 50, 70 and 90 deg (the table axis
-``inclination_deg``: 90 - theta for a cylinder inclined by theta from normal flow):
+``truth_cd_inclined.h5``: a SYNTHETIC drag table CD(Re, theta) for the inclined
+fixed-cylinder campaign, on the inclinations theta = 0, 20 and 40 deg from normal flow
+(the table axis ``inclination_deg``, read at the run's inclination):
 
-    CD(Re, angle) = CD_smooth(Re) (1 + 0.2 (90 - angle) / 40)
+    CD(Re, theta) = CD_smooth(Re) (1 + 0.2 theta / 40)
 
 By the independence principle (docs/references.md#independence-principle) CD based on the
-normal velocity would not depend on the angle; the factor (up to 1.2 at 50 deg) is a
+normal velocity would not depend on theta; the factor (up to 1.2 at 40 deg) is a
 departure from it that the campaign is to recover, a modelling choice, not a measurement.
 """
 
@@ -56,7 +56,7 @@ RE_GRID = np.geomspace(1.0e4, 5.0e6, 49)
 RESPONSE_RE = 1.0e4  # the one Re point of the Re-independent Ca(A/D, f_hat) table
 RESPONSE_AMPLITUDE = np.round(0.1 * np.arange(15), 12)  # A/D 0 to 1.4
 RESPONSE_FREQUENCY = np.round(0.08 + 0.02 * np.arange(12), 12)  # f D / U 0.08 to 0.30
-FLOW_ANGLES = (50.0, 70.0, 90.0)  # deg, 90 - theta of the runs at theta = 40, 20, 0
+INCLINATIONS = (0.0, 20.0, 40.0)  # deg from normal flow, the runs' inclinations
 
 
 def rough_drag(reynolds: np.ndarray, k_over_d: float) -> np.ndarray:
@@ -105,14 +105,15 @@ def added_mass_table() -> CoefficientTable:
 
 def inclined_drag_table() -> CoefficientTable:
     smooth = np.asarray(builtin_table("drag_normal", "dnv_smooth")(RE_GRID))
-    factor = 1.0 + 0.2 * (90.0 - np.asarray(FLOW_ANGLES)) / 40.0
+    factor = 1.0 + 0.2 * np.asarray(INCLINATIONS) / 40.0
     source = (
-        "SYNTHETIC: dnv_smooth (DNV-RP-C205) times 1 + 0.2 (90 - angle) / 40, a departure "
-        "from the independence principle chosen for the twin, not data"
+        "SYNTHETIC: dnv_smooth (DNV-RP-C205) times 1 + 0.2 theta / 40 (theta the inclination "
+        "from normal flow, deg), a departure from the independence principle chosen for the "
+        "twin, not data"
     )
     return CoefficientTable(
         ("reynolds", "inclination_deg"),
-        (RE_GRID, np.asarray(FLOW_ANGLES)),
+        (RE_GRID, np.asarray(INCLINATIONS)),
         smooth[:, None] * factor[None, :],
         source,
         "drag_normal",

@@ -22,7 +22,7 @@ record forced_response.h5 from synth_forced_response.toml (forced cross-flow run
 Case ``fixed_inclined``: the truth table truth_cd_inclined.h5 (make_truth_tables.py), the
 record fixed_inclined.h5 from synth_fixed_inclined.toml (fixed-cylinder runs at the
 inclinations 0, 20 and 40 deg), then calibrate_fixed_inclined.toml ->
-fitted_fixed_inclined.h5 (CD on the Re and flow-angle grid).
+fitted_fixed_inclined.h5 (CD on the Re and inclination grid).
 """
 
 import argparse

@@ -199,10 +199,10 @@ class Hydrodynamics(eqx.Module):
     ``lift`` is the RMS lift coefficient, ``fluctuating_drag`` the RMS fluctuating drag
     coefficient; ``strouhal`` the Strouhal number. ``roughness`` (k/D) and
     ``turbulence_intensity`` are passed to tables that have those axes, as is each
-    segment's inclination (the angle between the relative flow and the segment axis, 90
-    degrees in normal flow). ``drag_factor`` multiplies the normal drag (1, or the
-    finite-length reduction factor of DNV-RP-C205 as digitised in the MSS toolbox,
-    docs/references.md#finite-length-drag-factor; config ``aspect_ratio``).
+    segment's inclination (the angle of the segment axis from normal to the relative flow,
+    0 degrees in normal flow, 90 along the axis). ``drag_factor`` multiplies the normal
+    drag (1, or the finite-length reduction factor of DNV-RP-C205 as digitised in the MSS
+    toolbox, docs/references.md#finite-length-drag-factor; config ``aspect_ratio``).
     """
 
     drag_normal: AbstractCoefficient

@@ -25,9 +25,9 @@ theta`` and its tangential one ``U sin theta`` (:func:`inclined`). Inclined runs
 modelled for ``fixed``, ``cf`` (y is normal to the plane of the axis and the flow) and
 ``forced_cf``; not for ``cf_il``, whose in-line motion would stretch the inclined axis
 against its (very high) axial stiffness, a stiff mode the solvers would have to resolve.
-The coefficients see the inclination through the segment's flow angle ``atan2(|u_n|,
-|u_t|) = 90 - theta`` deg (a table's ``inclination_deg`` axis, 90 in normal flow) and Re
-of ``|u_n|``.
+The coefficients see the inclination through the segment's inclination ``atan2(|u_t|,
+|u_n|) = theta`` deg (a table's ``inclination_deg`` axis, 0 in normal flow, the same
+convention as the run attribute) and Re of ``|u_n|``.
 
 The record's ``/model`` ``roughness_kd`` and ``turbulence_intensity``, where given, set
 the model's ``hydrodynamics.roughness`` / ``turbulence_intensity`` (over the config's), for

@@ -100,7 +100,9 @@ AXIS_LONG_NAMES = {
     "turbulence_intensity": "turbulence intensity of the incoming flow",
     "amplitude_ratio": "vibration amplitude over diameter A/D",
     "frequency_ratio": "non-dimensional vibration frequency f D / U",
-    "inclination_deg": "angle between the relative flow and the cylinder axis (90 in normal flow)",
+    "inclination_deg": (
+        "inclination of the cylinder axis from normal to the flow (0 in normal flow)"
+    ),
 }
 COEFFICIENT_LONG_NAMES = {
     "drag_normal": "mean drag coefficient, normal flow",

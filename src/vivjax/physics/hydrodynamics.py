@@ -13,7 +13,8 @@ Schaaf 1950; normal-flow independence principle):
 l is the stretched length (projected area), l0 the unstretched length (volume). Every term
 is multiplied by the submerged fraction f of the segment, and the Reynolds number is
 Re = |u_n| D / nu. Tables may also depend on k/D, the turbulence intensity and the
-inclination (the angle between the relative flow and the segment, 90 deg in normal flow).
+inclination atan2(|u_t|, |u_n|) (the angle of the segment axis from normal to the relative
+flow, 0 deg in normal flow, 90 along the axis).
 Each segment's loads and added mass go half to each end node.
 
 Submerged fraction: f = clip(1/2 - z_mid / h, 0, 1) with h = sqrt(dz^2 + D^2), the vertical
@@ -55,11 +56,13 @@ def normal_part(t, x) -> Array:
 
 
 def flow_inclination(normal_speed, tangential_speed) -> Array:
-    """Angle between the relative flow and the segment axis (deg): 90 in normal flow, 0
-    along the axis; 90 where there is no flow (no NaN gradient there)."""
+    """Inclination of the segment axis from normal to the relative flow (deg),
+    atan2(|u_t|, |u_n|) of the speeds |u_n| and |u_t|: 0 in normal flow, 90 along the axis;
+    0 where there is no flow (no NaN gradient there). A cylinder inclined by theta from
+    normal to a uniform flow reads theta (King 1977; Ramberg 1983: the yaw angle)."""
     moving = normal_speed + tangential_speed > 0
     angle = jnp.arctan2(
-        jnp.where(moving, normal_speed, 1.0), jnp.where(moving, tangential_speed, 0.0)
+        jnp.where(moving, tangential_speed, 0.0), jnp.where(moving, normal_speed, 1.0)
     )
     return jnp.degrees(angle)
 
