@@ -449,11 +449,15 @@ def flexible_observation_residuals(
     return jnp.concatenate(parts)
 
 
-def with_flexible_measured(data: FlexibleRunData, cf, tension) -> FlexibleRunData:
+def with_flexible_measured(
+    data: FlexibleRunData, cf, tension, strain=None, tracking=None
+) -> FlexibleRunData:
     """``data`` with other measured cross-flow accelerations ``cf`` (nt, sensors) and
-    tension (nt,), and the measured statistics recomputed from them."""
+    tension (nt,), and where given other measured bending strain ``strain`` (nt, gauges)
+    and tracking ``(cf, il)`` (each (nt, targets)), and the measured statistics recomputed
+    from them (over ``data``'s masks: masked samples stay out)."""
     rms, freq, modal, psd, mean_tension = flexible_statistics(cf, tension, data)
-    return eqx.tree_at(
+    out = eqx.tree_at(
         lambda d: (
             d.measured_cf,
             d.measured_tension,
@@ -466,3 +470,17 @@ def with_flexible_measured(data: FlexibleRunData, cf, tension) -> FlexibleRunDat
         data,
         (cf, tension, rms, freq, modal, psd, mean_tension),
     )
+    if strain is not None:
+        out = eqx.tree_at(
+            lambda d: (d.measured_strain, d.rms_strain),
+            out,
+            (strain, strain_statistics(strain, data)),
+        )
+    if tracking is not None:
+        rms_track, mean_track = tracking_statistics(tracking[0], tracking[1], data)
+        out = eqx.tree_at(
+            lambda d: (d.measured_track_cf, d.measured_track_il, d.rms_track, d.mean_track),
+            out,
+            (tracking[0], tracking[1], rms_track, mean_track),
+        )
+    return out

@@ -56,7 +56,7 @@ from vivjax.calibration.losses import (
     FlexibleRunData,
     flexible_observation_residuals,
     observation_residuals,
-    simulate_flexible_observations,
+    simulate_flexible_channels,
     simulate_observations,
     with_coefficients,
     with_flexible_measured,
@@ -72,6 +72,19 @@ NOISE_FACTOR = 1.5
 #: the warning of a fit whose residuals are not noise
 WARNING = "the model does not explain the data: the error bars bound only the noise"
 _DRAWS = 16
+#: the channels of a flexible-riser run that its loss terms use, in the order of the noise
+#: levels of :func:`_run_sigmas` (``acceleration_il`` enters no flexible term)
+FLEXIBLE_NOISE_CHANNELS: tuple[str, ...] = (
+    "acceleration_cf",
+    "axial_tension",
+    "strain",
+    "tracking_cf",
+    "tracking_il",
+)
+#: ``fold_in`` datum of the key of the strain and tracking noise of a draw: the cross-flow
+#: and tension noise keep the two keys ``split`` gives (the draws of records without strain
+#: or tracking are those of the cross-flow and tension check alone)
+_EXTRA_CHANNELS = 0x6E6F6973
 
 
 def estimate_noise_std(signal) -> np.ndarray:
@@ -92,8 +105,9 @@ class NoiseCheck:
     """The outcome of :func:`noise_check`: ``ratio`` rho (sqrt of the residual sum of
     squares over the noise's), ``factor`` the threshold, ``explained`` (rho <= factor),
     ``run_ratios`` per run (record path, run name) -> rho of that run, ``noise_sources``
-    per run and channel: ``"record"`` (``noise_std``) or ``"estimated"``, and
-    ``message`` (one line)."""
+    per run and channel: ``"record"`` (``noise_std``) or ``"estimated"``, ``message``
+    (one line), ``residual_sum_squares`` (sum r^2) and ``noise_sum_squares`` (E_noise),
+    over all runs, of which ``ratio`` is the square root of the quotient."""
 
     ratio: float
     factor: float
@@ -101,12 +115,28 @@ class NoiseCheck:
     run_ratios: dict
     noise_sources: dict
     message: str
+    residual_sum_squares: float = float("nan")
+    noise_sum_squares: float = float("nan")
 
 
 def _window_index(time: np.ndarray, window) -> np.ndarray:
     if window is None:
         return np.arange(time.size)
     return np.flatnonzero((time >= window[0] - 1e-12) & (time <= window[1] + 1e-12))
+
+
+def _estimate(x) -> np.ndarray:
+    """:func:`estimate_noise_std` of a channel (nt,) or (nt, points) that may have NaN
+    samples (missing): a column with NaN from its finite samples, one with fewer than 4
+    finite samples 0 (it enters no term)."""
+    x = np.asarray(x, dtype=np.float64)
+    finite = np.isfinite(x)
+    if finite.all():
+        return estimate_noise_std(x)
+    if x.ndim == 1:
+        kept = x[finite]
+        return estimate_noise_std(kept) if kept.size >= 4 else np.zeros(())
+    return np.array([float(_estimate(x[:, j])) for j in range(x.shape[1])])
 
 
 def _sigma(run, name: str, index: np.ndarray, sources: dict):
@@ -116,27 +146,48 @@ def _sigma(run, name: str, index: np.ndarray, sources: dict):
         sources[name] = "record"
         return np.asarray(noise[name], dtype=np.float64)
     sources[name] = "estimated"
-    return estimate_noise_std(np.asarray(getattr(run, name))[index])
+    return _estimate(np.asarray(getattr(run, name))[index])
 
 
-def _run_sigmas(problem: CalibrationProblem, record, names, flexible: bool):
-    """Per run: the noise std of each channel used by the loss, and the sources."""
-    sigmas: list[np.ndarray | tuple[np.ndarray, np.ndarray]] = []
+def _points(run, name: str, index: np.ndarray, sources: dict, count: int) -> np.ndarray:
+    """The noise std (count,) of a per-point channel of a flexible run; zeros when the run
+    does not measure it (its samples are masked: nothing to perturb)."""
+    if getattr(run, name) is None:
+        return np.zeros(count)
+    return np.broadcast_to(_sigma(run, name, index, sources), (count,)).astype(np.float64)
+
+
+def _run_sigmas(problem: CalibrationProblem, record, names, flexible):
+    """Per run: the noise std of each channel used by the loss, and the sources.
+    ``flexible``: None for a rigid-cylinder batch, else the batch's FlexibleRunData (its
+    sensor, gauge and target counts); a flexible run's levels are a tuple in the order of
+    :data:`FLEXIBLE_NOISE_CHANNELS`."""
+    sigmas: list = []
     sources: dict[str, dict] = {}
     runs = {r.name: r for r in record.runs}
     for name in names:
         run = runs[name]
         index = _window_index(np.asarray(run.time), run_window(problem.config, run)[0])
         src: dict = {}
-        if flexible:
-            cf = _sigma(run, "acceleration_cf", index, src)
+        if flexible is not None:
             ns = run.acceleration_cf.shape[1]
+            cf = _points(run, "acceleration_cf", index, src, ns)
             tension = (
                 _sigma(run, "axial_tension", index, src)
                 if run.axial_tension is not None
                 else np.zeros(())
             )
-            sigmas.append((np.broadcast_to(cf, (ns,)).copy(), np.asarray(tension).reshape(())))
+            ng = flexible.measured_strain.shape[-1]
+            nk = flexible.measured_track_cf.shape[-1]
+            sigmas.append(
+                (
+                    cf,
+                    np.asarray(tension).reshape(()),
+                    _points(run, "strain", index, src, ng),
+                    _points(run, "tracking_cf", index, src, nk),
+                    _points(run, "tracking_il", index, src, nk),
+                )
+            )
         else:
             s = np.zeros(len(CHANNELS))
             for i, channel in enumerate(CHANNELS):
@@ -169,14 +220,16 @@ def noise_check(
         problem.batches, problem.run_names, problem.batch_records, strict=True
     ):
         flexible = isinstance(batch.data, FlexibleRunData)
-        sigmas, sources = _run_sigmas(problem, records[str(path)], names, flexible)
+        sigmas, sources = _run_sigmas(
+            problem, records[str(path)], names, batch.data if flexible else None
+        )
         for name in names:
             noise_sources[(str(path), name)] = sources[name]
         key, sub = jax.random.split(key)
         if flexible:
-            sig = (
-                jnp.asarray(np.stack([s[0] for s in sigmas])),
-                jnp.asarray(np.stack([s[1] for s in sigmas])),
+            sig = tuple(
+                jnp.asarray(np.stack([s[i] for s in sigmas]))
+                for i in range(len(FLEXIBLE_NOISE_CHANNELS))
             )
             r0, dr = _flexible_draws(hydro, lift, batch, sig, sub, draws)
         else:
@@ -192,7 +245,16 @@ def noise_check(
     message = f"residual RMS / noise RMS = {ratio:.3g} (threshold {factor:g}): " + (
         "the residuals are noise" if explained else WARNING
     )
-    return NoiseCheck(ratio, float(factor), explained, run_ratios, noise_sources, message)
+    return NoiseCheck(
+        ratio,
+        float(factor),
+        explained,
+        run_ratios,
+        noise_sources,
+        message,
+        residual_sum_squares=float(total_r2),
+        noise_sum_squares=float(total_noise),
+    )
 
 
 @eqx.filter_jit
@@ -217,24 +279,54 @@ def _rigid_draws(hydro, lift, batch, sigma, key, draws: int):
 
 @eqx.filter_jit
 def _flexible_draws(hydro, lift, batch, sigma, key, draws: int):
-    """As :func:`_rigid_draws` for flexible-riser runs (cross-flow accelerations and
-    tension perturbed)."""
-    sig_cf, sig_t = sigma
+    """As :func:`_rigid_draws` for flexible-riser runs: ``sigma`` the noise levels of
+    :data:`FLEXIBLE_NOISE_CHANNELS`, each (runs, ...); every measured channel perturbed
+    (:func:`_flexible_changes`)."""
 
-    def one(model, data, s_cf, s_t, k):
+    def one(model, data, s, k):
         model = with_coefficients(model, hydro, lift)
-        cf, _, tension = simulate_flexible_observations(model, data, batch.settings)
-        r0 = flexible_observation_residuals(cf, tension, data)
+        obs = simulate_flexible_channels(model, data, batch.settings)
+        return _flexible_changes(obs, data, s, k, draws)
 
-        def change(kk):
-            k1, k2 = jax.random.split(kk)
-            e_cf = jax.random.normal(k1, data.measured_cf.shape) * s_cf * data.mask[:, None]
-            e_t = jax.random.normal(k2, data.measured_tension.shape) * s_t * data.mask
-            ref = with_flexible_measured(data, data.measured_cf + e_cf, data.measured_tension + e_t)
-            return flexible_observation_residuals(cf, tension, data, ref) - r0
-
-        return r0, jax.vmap(change)(jax.random.split(k, draws))
-
-    keys = jax.random.split(key, sig_cf.shape[0])
-    r0, dr = jax.vmap(one)(batch.models, batch.data, sig_cf, sig_t, keys)
+    keys = jax.random.split(key, sigma[0].shape[0])
+    r0, dr = jax.vmap(one)(batch.models, batch.data, sigma, keys)
     return r0, jnp.swapaxes(dr, 0, 1)
+
+
+def _flexible_changes(obs: dict, data: FlexibleRunData, sigma, key, draws: int):
+    """The residuals (m,) of one flexible run at the simulated channels ``obs``
+    (:func:`~vivjax.calibration.losses.simulate_flexible_channels`) and their changes
+    (draws, m) when the measured cross-flow accelerations, tension, strain and tracking
+    are perturbed by independent Gaussian noise of the levels ``sigma`` (a tuple in the
+    order of :data:`FLEXIBLE_NOISE_CHANNELS`). Only samples that enter the loss are
+    perturbed: masked ones (padding, NaN in the record, left-out sensors) stay as they
+    are."""
+    s_cf, s_t, s_strain, s_tcf, s_til = sigma
+    cf, tension = obs["acceleration_cf"], obs["axial_tension"]
+    strain, tracking = obs["strain"], (obs["tracking_cf"], obs["tracking_il"])
+    r0 = flexible_observation_residuals(cf, tension, data, strain=strain, tracking=tracking)
+    mask = data.mask[:, None]
+
+    def change(kk):
+        k1, k2 = jax.random.split(kk)
+        k3, k4, k5 = jax.random.split(jax.random.fold_in(kk, _EXTRA_CHANNELS), 3)
+
+        def noise(k, x, s, valid):
+            return jax.random.normal(k, x.shape) * s * valid
+
+        e_cf = noise(k1, data.measured_cf, s_cf, mask * data.valid_cf)
+        e_t = noise(k2, data.measured_tension, s_t, data.mask)
+        e_st = noise(k3, data.measured_strain, s_strain, mask * data.valid_strain)
+        e_tcf = noise(k4, data.measured_track_cf, s_tcf, mask * data.valid_track_cf)
+        e_til = noise(k5, data.measured_track_il, s_til, mask * data.valid_track_il)
+        ref = with_flexible_measured(
+            data,
+            data.measured_cf + e_cf,
+            data.measured_tension + e_t,
+            strain=data.measured_strain + e_st,
+            tracking=(data.measured_track_cf + e_tcf, data.measured_track_il + e_til),
+        )
+        r = flexible_observation_residuals(cf, tension, data, ref, strain=strain, tracking=tracking)
+        return r - r0
+
+    return r0, jax.vmap(change)(jax.random.split(key, draws))
