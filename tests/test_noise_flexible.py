@@ -306,8 +306,9 @@ def _config(path, tmp):
 def test_strain_and_tracking_twin_is_noise_and_another_cd_is_not(tmp_path):
     """At the true CL the residuals of 2 runs x (8 + 5 + 3 + 3) = 38 points are one draw of
     the noise: rho = 1 within its scatter 1 / sqrt(2 n) = 0.11 (band 0.7 .. 1.3: 2.6
-    times it; 16 draws add sqrt(1 / (2 n 16)) = 3 %). The same runs with CD = 1.5 move the
-    mean deflection far beyond the noise: rho > 1.5 and the warning."""
+    times it; 16 draws add sqrt(1 / (2 n 16)) = 3 %). With the levels estimated from the
+    record there is no warning either. The same runs with CD = 1.5 move the mean deflection
+    far beyond the noise: rho > 1.5 and the warning."""
     path = tmp_path / "twin.h5"
     record = synthesize_record(SYNTH)
     write_record(path, record)
@@ -323,7 +324,10 @@ def test_strain_and_tracking_twin_is_noise_and_another_cd_is_not(tmp_path):
     estimated = noise_check(build_problem(_config(bare, tmp_path)), truth)
     assert set(estimated.noise_sources[(str(bare), "u0.6")].values()) == {"estimated"}
     assert estimated.noise_sources[(str(bare), "u0.6")].keys() == set(FLEXIBLE_NOISE_CHANNELS)
-    assert np.isfinite(estimated.ratio)
+    # levels from 76 samples (about 19 ordinates each: 1.4 / sqrt(19) = 32 % in variance
+    # per column) and, in the faster run, response power above half the Nyquist frequency
+    # at some accelerometers (an estimate on the high side): no warning all the same
+    assert estimated.explained, estimated.ratio
 
     other = tmp_path / "other.h5"
     hydro = {**SYNTH["hydrodynamics"], "drag_normal": 1.5}
@@ -331,4 +335,6 @@ def test_strain_and_tracking_twin_is_noise_and_another_cd_is_not(tmp_path):
     misfit = noise_check(build_problem(_config(other, tmp_path)), truth)
     assert misfit.ratio > NOISE_FACTOR and not misfit.explained
     assert WARNING in misfit.message
-    print(check.ratio, estimated.ratio, misfit.ratio)
+    print(
+        f"rho: stated {check.ratio:.3f}, estimated {estimated.ratio:.3f}, CD 1.5 {misfit.ratio:.3g}"
+    )

@@ -7,17 +7,28 @@ curvature of the loss, and so the error bars, bound only how far the noise can m
 fit, not how wrong the model is. :func:`noise_check` compares the residuals at the fitted
 values with what the measurement noise alone would leave:
 
-1. The noise of each measured channel (per sensor for accelerometers): the record's
-   ``noise_std`` attribute of the dataset where it has one, else
-   :func:`estimate_noise_std` of the samples in the run's window.
+1. The noise of each measured channel the loss uses (per sensor, gauge or target for
+   the per-point channels): the record's ``noise_std`` attribute of the dataset where it
+   has one, else :func:`estimate_noise_std` of the samples in the run's window (of a
+   column with missing samples, NaN, its finite ones). Rigid-cylinder runs: the channels
+   of :data:`~vivjax.calibration.setups.CHANNELS` they measure. Flexible-riser runs:
+   :data:`FLEXIBLE_NOISE_CHANNELS`, the cross-flow accelerations, the tension, the
+   bending strain and the cross-flow and in-line tracking (the in-line accelerations
+   enter no flexible term).
 2. The residuals the noise alone gives, by Monte Carlo: with the simulated observations
    held at the fitted values, the measured series are perturbed by independent Gaussian
    noise of those standard deviations (``draws`` draws, a fixed seed), the measured
    statistics recomputed, and the change of the residual vector taken:
-   ``E_noise = mean_k sum (r(m + e_k) - r(m))^2``. For the ``time_series`` term this is
-   ``sum_c sigma_c^2 / RMS_c^2`` exactly in expectation; for the statistics terms (RMS,
-   frequency, modal amplitudes, PSD) it is the scatter *and* the bias that noise of that
-   level puts into each statistic, with no closed form needed.
+   ``E_noise = mean_k sum (r(m + e_k) - r(m))^2``. Only samples that enter the loss are
+   perturbed (padding, missing samples and left-out sensors stay masked). For the
+   ``time_series`` term this is ``sum_c sigma_c^2 / RMS_c^2`` exactly in expectation.
+   For a per-point RMS term (accelerations, strain, cross-flow tracking) each point of
+   n valid samples contributes ``sigma^2 / n + (sigma^2 (n - 1) / n / (2 RMS))^2``
+   (the scatter of the RMS and the square of its bias, to O(sigma^2 / RMS^2) relative)
+   over the term's normalisation squared; for a mean (tension, in-line deflection)
+   ``sigma^2 / n`` over it, exactly. For the other statistics (frequency, modal
+   amplitudes, PSD) it is the scatter *and* the bias that noise of that level puts into
+   each, with no closed form needed.
 3. The ratio ``rho = sqrt(sum r^2 / E_noise)`` over all residuals that carry data. For a
    model that explains the data, ``sum r^2`` is itself one such noise draw (less the
    p fitted directions), so ``rho`` is about 1 (slightly below); for the time-series
