@@ -125,6 +125,7 @@ def flexible_run():
 
 
 _changes = jax.jit(_flexible_changes, static_argnums=4)
+DRAWS = 4000  # E_noise to sqrt(2 / 4000) = 2.2 % at most; one compile for every call
 
 
 def _slices(data):
@@ -172,7 +173,7 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
         REL * d["rms_track"],
         np.full(TARGETS.size, REL * 0.05),
     )
-    draws = 4000
+    draws = DRAWS
     _, dr = _changes(obs, data, tuple(jnp.asarray(s) for s in sigma), jax.random.PRNGKey(1), draws)
     e = np.mean(np.asarray(dr) ** 2, axis=0)
     parts = _slices(data)
@@ -204,7 +205,7 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
     # noise of one channel moves only the terms of that channel
     zero = tuple(jnp.zeros_like(jnp.asarray(s)) for s in sigma)
     only_strain = (*zero[:2], jnp.asarray(sigma[2]), *zero[3:])
-    _, dr = _changes(obs, data, only_strain, jax.random.PRNGKey(2), 8)
+    _, dr = _changes(obs, data, only_strain, jax.random.PRNGKey(2), DRAWS)
     # (the others change by round-off only: the statistics recomputed in another program)
     moved = np.flatnonzero(np.max(np.abs(np.asarray(dr)), axis=0) > 1e-12)
     assert set(moved) == set(range(parts["rms_strain"].start, parts["rms_strain"].stop))
@@ -220,7 +221,7 @@ def test_without_strain_and_tracking_noise_the_cross_flow_and_tension_draws_stay
     sigma = (0.01 * np.asarray(data.rms), np.asarray(0.5), *(np.zeros(n) for n in (5, 3, 3)))
     sigma = tuple(jnp.asarray(s) for s in sigma)
     key = jax.random.PRNGKey(7)
-    _, dr = _changes(obs, data, sigma, key, 8)
+    _, dr = _changes(obs, data, sigma, key, DRAWS)
 
     @jax.jit
     def two_channel_draws(obs, data, s_cf, s_t, key):
@@ -236,7 +237,7 @@ def test_without_strain_and_tracking_noise_the_cross_flow_and_tension_draws_stay
             r = flexible_observation_residuals(cf, tension, data, ref, strain, tracking)
             return r - r0
 
-        return jax.vmap(change)(jax.random.split(key, 8))
+        return jax.vmap(change)(jax.random.split(key, DRAWS))
 
     expected = np.asarray(two_channel_draws(obs, data, sigma[0], sigma[1], key))
     assert np.max(np.abs(expected)) > 1e-4
