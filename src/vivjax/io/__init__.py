@@ -14,7 +14,11 @@
   (:mod:`~vivjax.io.inputs`).
 - :mod:`~vivjax.io.tables`: coefficient table files (HDF5, CSV).
 - :mod:`~vivjax.io.records` and :mod:`~vivjax.io.record_csv`: towing-tank records;
-  :mod:`~vivjax.io.record_import`: a tank's own CSV export (``vivjax record import``).
+  :mod:`~vivjax.io.record_import`: a tank's own CSV export (``vivjax record import``),
+  re-exporting its parts: the metadata schema and its rules
+  (:mod:`~vivjax.io.record_import_schema`), the CSV reader (:mod:`~vivjax.io.tank_csv`),
+  the processing steps (:mod:`~vivjax.io.tank_signals`) and the record's layout and
+  provenance values (:mod:`~vivjax.io.tank_record`).
 - :mod:`~vivjax.io.scatter`: wave scatter diagrams.
 - :mod:`~vivjax.io.results_file`: HDF5 result files, written; :mod:`~vivjax.io.results`:
   result files read (:func:`~vivjax.io.results.read_result`); :mod:`~vivjax.io.files`:
