@@ -14,7 +14,10 @@ Modules, each importing only those before it (no cycles, no imports inside funct
   flexible-riser runs;
 - :mod:`~vivjax.calibration.losses`: batches of runs and their residuals (re-exporting the
   residuals, solves and samples);
-- :mod:`~vivjax.calibration.config`: the calibration config (schema, rules, loading);
+- :mod:`~vivjax.calibration.config_schema` and :mod:`~vivjax.calibration.config_rules`:
+  the calibration config's schema, and the rules between its keys with the validation;
+- :mod:`~vivjax.calibration.config`: the calibration config (the
+  :class:`CalibrationConfig` type, loading, its fingerprint), re-exporting both;
 - :mod:`~vivjax.calibration.problem`: records to batches, the loss and its gradient;
 - :mod:`~vivjax.calibration.groups`: the runs of a fit in chunks and groups, per-run
   losses, gradients, residuals and Jacobians;
