@@ -13,7 +13,11 @@
   lift models (:mod:`~vivjax.io.build_hydrodynamics`) and the files a config names
   (:mod:`~vivjax.io.inputs`).
 - :mod:`~vivjax.io.tables`: coefficient table files (HDF5, CSV).
-- :mod:`~vivjax.io.records` and :mod:`~vivjax.io.record_csv`: towing-tank records;
+- :mod:`~vivjax.io.records` and :mod:`~vivjax.io.record_csv`: towing-tank records,
+  :mod:`~vivjax.io.records` re-exporting its parts: the format's rules and attribute schemas
+  (:mod:`~vivjax.io.record_rules`), the types (:mod:`~vivjax.io.record_types`), the
+  in-memory file tree (:mod:`~vivjax.io.record_tree`) and its validator
+  (:mod:`~vivjax.io.record_checks`);
   :mod:`~vivjax.io.record_import`: a tank's own CSV export (``vivjax record import``),
   re-exporting its parts: the metadata schema and its rules
   (:mod:`~vivjax.io.record_import_schema`), the CSV reader (:mod:`~vivjax.io.tank_csv`),
