@@ -670,6 +670,22 @@ def _noise_std(noisy: dict, noise: float) -> dict | None:
     return {name: std for name, (_, std) in noisy.items()} if noise > 0 else None
 
 
+def _noisy_run(run: Run, noisy: dict, noise: float, **kept) -> Run:
+    """The run ``run`` with the simulated noisy channels ``noisy`` (name -> (data, std)) as
+    its measurements: its name, times, flow and window, the channels' ``noise_std`` and the
+    other fields ``kept`` (name -> value) carried over."""
+    return Run(
+        name=run.name,
+        time=run.time,
+        tow_speed=run.tow_speed,
+        current_profile=run.current_profile,
+        window=run.window,
+        noise_std=_noise_std(noisy, noise),
+        **kept,
+        **{name: x for name, (x, _) in noisy.items()},
+    )
+
+
 def _simulate_rigid(s, record, models, noise, rng) -> list[Run]:
     kinematic = bool(np.all(np.asarray(models[0].boundary.fixed))) and (
         models[0].lift_model.n_states == 0
@@ -683,19 +699,8 @@ def _simulate_rigid(s, record, models, noise, rng) -> list[Run]:
         sim = np.asarray(simulate(model, data, settings))
         _check_solve(s, i, run, model, data.t0, data.ts, settings, sim)
         noisy = {name: _noisy(sim[CHANNELS.index(name)], noise, rng) for name in channels}
-        out.append(
-            Run(
-                name=run.name,
-                time=run.time,
-                tow_speed=run.tow_speed,
-                current_profile=run.current_profile,
-                window=run.window,
-                noise_std=_noise_std(noisy, noise),
-                forced_motion_cf=run.forced_motion_cf,
-                inclination_deg=run.inclination_deg,
-                **{name: x for name, (x, _) in noisy.items()},
-            )
-        )
+        kept = {"forced_motion_cf": run.forced_motion_cf, "inclination_deg": run.inclination_deg}
+        out.append(_noisy_run(run, noisy, noise, **kept))
     return out
 
 
@@ -740,15 +745,5 @@ def _simulate_flexible(s, record, models, noise, rng) -> list[Run]:
             np.concatenate([np.ravel(v) for v in obs.values()]),
         )
         noisy = {name: _noisy(obs[name], noise, rng, axis=0) for name in channels}
-        out.append(
-            Run(
-                name=run.name,
-                time=run.time,
-                tow_speed=run.tow_speed,
-                current_profile=run.current_profile,
-                window=run.window,
-                noise_std=_noise_std(noisy, noise),
-                **{name: x for name, (x, _) in noisy.items()},
-            )
-        )
+        out.append(_noisy_run(run, noisy, noise))
     return out
