@@ -257,12 +257,19 @@ def inclined_campaign(tmp, thetas, name):
     }
     path = tmp / f"{name}.h5"
     write_record(path, synthesize_record(synth, tmp))
-    text = f"""
+    text = mean_drag_config([f'"{path}"'], "inclination_deg", INCLINATION_GRID)
+    return truth, build_problem(parse_calibration_config(text, tmp))
+
+
+def mean_drag_config(records, axis: str, grid) -> str:
+    """A calibration config fitting CD(Re, ``axis``) on ``grid`` to the mean drag of
+    ``records`` (quoted paths) by Levenberg-Marquardt."""
+    return f"""
 [calibration]
-records = ["{path}"]
+records = [{", ".join(records)}]
 [calibration.parameters.drag_normal]
 reynolds = [{", ".join(f"{r:g}" for r in REYNOLDS)}]
-inclination_deg = [{", ".join(f"{a:g}" for a in INCLINATION_GRID)}]
+{axis} = [{", ".join(f"{a:g}" for a in grid)}]
 initial = 1.0
 bounds = [0.05, 3.0]
 [calibration.loss]
@@ -272,7 +279,6 @@ method = "levenberg_marquardt"
 iterations = 20
 tolerance = 1e-12
 """
-    return truth, build_problem(parse_calibration_config(text, tmp))
 
 
 REYNOLDS = (2.0e5, 4.0e5)
@@ -373,21 +379,7 @@ def test_turbulence_intensity_campaign_recovers_cd_on_its_axis(tmp_path):
         }
         write_record(tmp_path / f"ti{k}.h5", synthesize_record(synth, tmp_path))
         names.append(f'"{tmp_path / f"ti{k}.h5"}"')
-    text = f"""
-[calibration]
-records = [{", ".join(names)}]
-[calibration.parameters.drag_normal]
-reynolds = [{", ".join(f"{r:g}" for r in REYNOLDS)}]
-turbulence_intensity = [{", ".join(f"{t:g}" for t in TI_GRID)}]
-initial = 1.0
-bounds = [0.05, 3.0]
-[calibration.loss]
-terms = ["mean_drag"]
-[calibration.optimizer]
-method = "levenberg_marquardt"
-iterations = 20
-tolerance = 1e-12
-"""
+    text = mean_drag_config(names, "turbulence_intensity", TI_GRID)
     problem = build_problem(parse_calibration_config(text, tmp_path))
     result = fit(problem, progress=False)
     fitted = np.asarray(result.values["drag_normal"]).reshape(values.shape)
