@@ -57,27 +57,14 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
 
-    from vivjax import (
-        build_model,
-        initial_positions,
-        load_config,
-        load_fatigue_config,
-        solve_modes,
-        solve_statics,
-    )
+    from vivjax import load_config, load_fatigue_config, run_statics, solve_modes
     from vivjax.viv import predict_viv, predict_viv_profiles
 
     config = load_config(CONFIG)
     fatigue = load_fatigue_config(FATIGUE)
     t0 = time.perf_counter()
-    model, settings = build_model(config)
-    r = solve_statics(
-        model,
-        initial_positions(config),
-        tolerance=settings.statics_tolerance,
-        max_iterations=settings.statics_max_iterations,
-        load_steps=settings.statics_load_steps,
-    ).position
+    out = run_statics(config)
+    model, r = out.model, out.solution.position
     t_statics = time.perf_counter() - t0
     t0 = time.perf_counter()
     # the example's Ca is a constant, so these are the modes predict_viv solves for

@@ -60,6 +60,8 @@ _PUBLIC: dict[str, str] = {
     "solve_statics": "vivjax.solvers.statics",
     "StaticSolution": "vivjax.solvers.statics",
     "StaticsError": "vivjax.solvers.statics",
+    "run_statics": "vivjax.pipeline",
+    "StaticsOutcome": "vivjax.pipeline",
     "solve_modes": "vivjax.solvers.modes",
     "Modes": "vivjax.solvers.modes",
     "with_structural_damping": "vivjax.solvers.modes",
@@ -179,6 +181,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs only
     )
     from vivjax.model import Model  # noqa: F401
     from vivjax.physics.coefficients import CoefficientTable, ConstantCoefficient  # noqa: F401
+    from vivjax.pipeline import StaticsOutcome, run_statics  # noqa: F401
     from vivjax.solvers.modes import solve_modes  # noqa: F401
     from vivjax.solvers.simulate import simulate  # noqa: F401
     from vivjax.solvers.statics import solve_statics  # noqa: F401
