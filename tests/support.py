@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from vivjax.io.build import build_model, initial_positions
-from vivjax.io.config import parse_config
-from vivjax.pipeline import run_statics
-from vivjax.post.quantities import dynamic_results
+from vivjax._io.build import build_model, initial_positions
+from vivjax._io.config import parse_config
+from vivjax._pipeline import run_statics
+from vivjax.post._quantities import dynamic_results
 
 
 def model_from(text: str):

@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.current import DepthProfileCurrent
-from vivjax.physics.dynamics import prescribed_motion
+from vivjax._physics.current import DepthProfileCurrent
+from vivjax._physics.dynamics import prescribed_motion
 
 from cases import AIR, cantilever
 from support import model_from, statics_from
@@ -40,8 +40,8 @@ position = [0.0, 0.0, -100.0]
     )
     harmonic = base + "motion = { amplitude = [5.0, 0.0, 1.0], period = 12.0 }\n"
     tabulated = base + 'motion = { table = "motion.csv" }\n'
-    from vivjax.io.build import build_model
-    from vivjax.io.config import parse_config
+    from vivjax._io.build import build_model
+    from vivjax._io.config import parse_config
 
     mh, _ = build_model(parse_config(harmonic))
     mt, _ = build_model(parse_config(tabulated, base_dir=tmp_path))

@@ -18,6 +18,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import dict_to_toml
+from vivjax._io.schema import ConfigError
+from vivjax._io.tables import load_table
+from vivjax._physics.builtin_tables import builtin_table
+from vivjax._physics.coefficients import CoefficientTable
+from vivjax._solvers.simulate import default_max_steps
 from vivjax.calibration import (
     CalibrationConfigError,
     build_problem,
@@ -31,14 +37,8 @@ from vivjax.calibration import (
     total_loss,
     write_record,
 )
-from vivjax.calibration.noise import WARNING as NOISE_WARNING
-from vivjax.calibration.output import plots_folder
-from vivjax.io.config import dict_to_toml
-from vivjax.io.schema import ConfigError
-from vivjax.io.tables import load_table
-from vivjax.physics.builtin_tables import builtin_table
-from vivjax.physics.coefficients import CoefficientTable
-from vivjax.solvers.simulate import default_max_steps
+from vivjax.calibration._noise import WARNING as NOISE_WARNING
+from vivjax.calibration._output import plots_folder
 
 RHO, NU, D, L = 1000.0, 1.0e-6, 0.325, 6.3
 GRAD_RTOL_KINEMATIC = 1e-6  # closed-form states: FD error only
@@ -303,7 +303,7 @@ def test_mean_drag_gradient_matches_finite_differences(fixed):
 def test_residuals_square_to_the_loss_with_the_smoothness_penalty(fixed):
     """Levenberg-Marquardt minimises the sum of squares of theta_residuals: the loss the
     gradient methods minimise, smoothness penalty included."""
-    from vivjax.calibration.problem import theta_residuals
+    from vivjax.calibration._problem import theta_residuals
 
     _, problem = fixed
     params = problem.parameters

@@ -15,8 +15,8 @@ from vivjax.calibration import (
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.bootstrap import resampled_problem
-from vivjax.calibration.problem import residual_vector
+from vivjax.calibration._bootstrap import resampled_problem
+from vivjax.calibration._problem import residual_vector
 
 SPEEDS = np.linspace(0.3, 1.2, 10)
 CD_TRUE = 1.05

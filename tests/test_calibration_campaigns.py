@@ -15,14 +15,14 @@ import pytest
 
 jax.config.update("jax_enable_x64", True)
 
+from vivjax._io.records import ModelInfo, Record, Run, write_record  # noqa: E402
+from vivjax._io.tables import load_table  # noqa: E402
 from vivjax.calibration import commands  # noqa: E402
-from vivjax.calibration.config import parse_calibration_config  # noqa: E402
-from vivjax.calibration.losses import with_coefficients  # noqa: E402
-from vivjax.calibration.parameters import Parameters  # noqa: E402
-from vivjax.calibration.setups import rigid_cylinder_model  # noqa: E402
-from vivjax.calibration.synth import load_synth_config, synthesize_record  # noqa: E402
-from vivjax.io.records import ModelInfo, Record, Run, write_record  # noqa: E402
-from vivjax.io.tables import load_table  # noqa: E402
+from vivjax.calibration._config import parse_calibration_config  # noqa: E402
+from vivjax.calibration._losses import with_coefficients  # noqa: E402
+from vivjax.calibration._parameters import Parameters  # noqa: E402
+from vivjax.calibration._setups import rigid_cylinder_model  # noqa: E402
+from vivjax.calibration._synth import load_synth_config, synthesize_record  # noqa: E402
 
 CAMPAIGN = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
 ROUGH = {"k0": (0.0, 21), "k0008": (0.0008, 22), "k0025": (0.0025, 23)}
@@ -92,7 +92,7 @@ def test_fixed_rough_twin_recovers_cd_within_2_percent(tmp_path):
         import make_truth_tables
     finally:
         sys.path.remove(str(CAMPAIGN))
-    from vivjax.io.tables import save_tables
+    from vivjax._io.tables import save_tables
 
     truth_path = tmp_path / "truth_cd_rough.h5"
     save_tables(truth_path, {"drag_normal": make_truth_tables.drag_table()})

@@ -17,10 +17,10 @@ import h5py
 import numpy as np
 import pytest
 
-from vivjax.calibration.config import parse_calibration_config
-from vivjax.calibration.groups import make_chunks, make_groups
-from vivjax.calibration.optimise import FitInterrupted, fit
-from vivjax.calibration.problem import build_problem
+from vivjax.calibration._config import parse_calibration_config
+from vivjax.calibration._groups import make_chunks, make_groups
+from vivjax.calibration._optimise import FitInterrupted, fit
+from vivjax.calibration._problem import build_problem
 from vivjax.cli import main
 
 RECORD = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder" / "fixed.h5"
@@ -166,7 +166,7 @@ def test_bad_worker_options_are_one_line_each(tmp_path, capsys, monkeypatch):
         "vivjax: config error: calibration.optimizer.method = 'lbfgs': --workers needs one of "
         "adam, levenberg_marquardt (L-BFGS evaluates the loss inside its line search)"
     ]
-    monkeypatch.setattr("vivjax.workers.dask_available", lambda: False)
+    monkeypatch.setattr("vivjax._workers.dask_available", lambda: False)
     assert main(["calibrate", str(cfg), "-o", str(out), "--workers", "1"]) == 2
     assert capsys.readouterr().err.splitlines() == [
         'vivjax: --workers needs Dask: pip install "vivjax[distributed]"'

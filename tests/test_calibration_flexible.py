@@ -18,13 +18,13 @@ from vivjax.calibration import (
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.modal import (
+from vivjax.calibration._modal import (
     double_integrate,
     modal_amplitudes,
     modal_projector,
     sine_mode_shapes,
 )
-from vivjax.calibration.setups import flexible_riser_model, interpolation_matrix, top_tension
+from vivjax.calibration._setups import flexible_riser_model, interpolation_matrix, top_tension
 
 D, L, M, EI, EA, T_TOP = 0.04, 8.5, 2.0, 30.0, 5.0e6, 600.0
 SENSORS = list(np.linspace(0.85, 7.65, 8))
@@ -101,7 +101,7 @@ def test_flexible_model_tension_profile_and_sensors(twin):
     r = model.boundary.anchor
     assert float(top_tension(model, r, jnp.zeros_like(r))) == pytest.approx(T_TOP, rel=1e-9)
     # the effective tension falls by the submerged weight towards the bottom
-    from vivjax.physics.structure import pressure_tension, wall_tension
+    from vivjax._physics.structure import pressure_tension, wall_tension
 
     t_e = np.asarray(wall_tension(model, r, jnp.zeros_like(r)) + pressure_tension(model, r))
     w = (M - 1000.0 * 0.25 * np.pi * D**2) * 9.80665
@@ -146,7 +146,7 @@ def test_fit_plots_show_the_rms_profile_at_the_fitted_values(twin, tmp_path):
     ones (2 % noise, another solver tolerance); 30 % below it they are lower on average.
     The fit's plots include that profile."""
     from vivjax.calibration import FitResult
-    from vivjax.calibration.output import plot_fit, simulated_flexible_statistics
+    from vivjax.calibration._output import plot_fit, simulated_flexible_statistics
 
     _, _, problem = twin
     ((names, path, sensors, rms_m, rms_s, _, _),) = simulated_flexible_statistics(

@@ -23,18 +23,18 @@ import pytest
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration.config import (  # noqa: E402
+from vivjax._io.records import ModelInfo, Record, Run  # noqa: E402
+from vivjax._physics.dynamics import State  # noqa: E402
+from vivjax._physics.motion import HarmonicMotion  # noqa: E402
+from vivjax._physics.response import REGULARISATION  # noqa: E402
+from vivjax._solvers.simulate import initial_state  # noqa: E402
+from vivjax.calibration._config import (  # noqa: E402
     CalibrationConfigError,
     parse_calibration_config,
 )
-from vivjax.calibration.losses import with_coefficients  # noqa: E402
-from vivjax.calibration.parameters import Parameters  # noqa: E402
-from vivjax.calibration.setups import hydrodynamic_force, rigid_cylinder_model  # noqa: E402
-from vivjax.io.records import ModelInfo, Record, Run  # noqa: E402
-from vivjax.physics.dynamics import State  # noqa: E402
-from vivjax.physics.motion import HarmonicMotion  # noqa: E402
-from vivjax.physics.response import REGULARISATION  # noqa: E402
-from vivjax.solvers.simulate import initial_state  # noqa: E402
+from vivjax.calibration._losses import with_coefficients  # noqa: E402
+from vivjax.calibration._parameters import Parameters  # noqa: E402
+from vivjax.calibration._setups import hydrodynamic_force, rigid_cylinder_model  # noqa: E402
 
 CAMPAIGN = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
 RHO, D, L, U, ST = 1000.0, 0.325, 6.3, 1.0, 0.2
@@ -112,7 +112,7 @@ def _model(hydro):
 
 def _state(model, amplitude_ratio, f_hat, phase):
     """The state at the phase omega t = ``phase`` of y = A sin(omega t) with the estimator
-    (vivjax.physics.response) at A/D = ``amplitude_ratio`` and f_hat = ``f_hat`` exactly:
+    (vivjax._physics.response) at A/D = ``amplitude_ratio`` and f_hat = ``f_hat`` exactly:
     p = A^2 / 2 and q = omega^2 (p + eps) - eps omega_St^2, eps = (delta D)^2. Returns
     (state, A, omega, V = sqrt(2 q))."""
     a, omega = amplitude_ratio * D, 2.0 * math.pi * f_hat * U / D
@@ -235,7 +235,7 @@ def _truth():
         import make_truth_tables
     finally:
         sys.path.remove(str(CAMPAIGN))
-    from vivjax.physics.builtin_tables import excitation_table
+    from vivjax._physics.builtin_tables import excitation_table
 
     ce = excitation_table("synthetic")
     a, f = np.meshgrid(TWIN_AMPLITUDES, TWIN_FREQUENCIES, indexing="ij")
@@ -250,9 +250,9 @@ def test_forced_response_twin_recovers_ce_and_ca(tmp_path):
     window), 2 % noise; Ce and Ca fitted on that grid from force_lift, 15 % off at the
     start. Every grid value whose standard deviation (Gauss-Newton) is below 1 % of its
     truth is recovered within 3 %."""
+    from vivjax._io.tables import save_tables
     from vivjax.calibration import commands, synthesize_record, write_record
-    from vivjax.calibration.synth import load_synth_config
-    from vivjax.io.tables import save_tables
+    from vivjax.calibration._synth import load_synth_config
 
     make_truth_tables, ce_true, ca_true = _truth()
     save_tables(

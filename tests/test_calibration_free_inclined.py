@@ -18,6 +18,8 @@ import pytest
 
 jax.config.update("jax_enable_x64", True)
 
+from vivjax._io.records import ModelInfo, Record, RecordError, Run, read_record  # noqa: E402
+from vivjax._solvers.simulate import initial_state  # noqa: E402
 from vivjax.calibration import (  # noqa: E402
     build_problem,
     fit,
@@ -25,15 +27,13 @@ from vivjax.calibration import (  # noqa: E402
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.covariance import fit_uncertainty, per_key  # noqa: E402
-from vivjax.calibration.setups import (  # noqa: E402
+from vivjax.calibration._covariance import fit_uncertainty, per_key  # noqa: E402
+from vivjax.calibration._setups import (  # noqa: E402
     SetupError,
     hydrodynamic_force,
     observe,
     rigid_cylinder_model,
 )
-from vivjax.io.records import ModelInfo, Record, RecordError, Run, read_record  # noqa: E402
-from vivjax.solvers.simulate import initial_state  # noqa: E402
 
 RHO, NU, D, L, MASS = 1000.0, 1.0e-6, 0.325, 6.3, 520.0
 
@@ -190,8 +190,8 @@ def test_inclined_fixed_cylinder_drag_follows_the_cross_flow_principle(tmp_path)
     normal part of the flow, with CD read at the inclination theta; the tangential
     drag 0.5 rho CDt pi D L (U sin theta)^2 acts along the axis. Their x and z components
     in closed form; the lift direction stays +y."""
-    from vivjax.io.tables import save_tables
-    from vivjax.physics.coefficients import CoefficientTable
+    from vivjax._io.tables import save_tables
+    from vivjax._physics.coefficients import CoefficientTable
 
     table = CoefficientTable(
         ("reynolds", "inclination_deg"),
@@ -226,8 +226,8 @@ def inclined_campaign(tmp, thetas, name):
     """A fixed-cylinder record with runs at the inclinations ``thetas`` whose normal
     Reynolds numbers U cos(theta) D / nu are the table's grid points, made by vivjax
     synth from the truth table CD(Re, inclination)."""
-    from vivjax.io.tables import save_tables
-    from vivjax.physics.coefficients import CoefficientTable
+    from vivjax._io.tables import save_tables
+    from vivjax._physics.coefficients import CoefficientTable
 
     truth = CoefficientTable(
         ("reynolds", "inclination_deg"),
@@ -341,8 +341,8 @@ def test_turbulence_intensity_campaign_recovers_cd_on_its_axis(tmp_path):
     """One fixed-cylinder record per turbulence intensity (the record's /model attribute),
     made by vivjax synth from a truth table CD(Re, TI); the records together fit the table
     back, each constraining its own point of the TI axis."""
-    from vivjax.io.tables import save_tables
-    from vivjax.physics.coefficients import CoefficientTable
+    from vivjax._io.tables import save_tables
+    from vivjax._physics.coefficients import CoefficientTable
 
     values = np.array([[1.2, 1.1, 0.95], [1.0, 0.8, 0.6]])  # CD falls with TI
     truth = CoefficientTable(
@@ -396,7 +396,7 @@ def test_shipped_inclined_campaign_is_the_cross_flow_principle_of_its_truth():
     import tomllib
     from pathlib import Path
 
-    from vivjax.io.tables import load_table
+    from vivjax._io.tables import load_table
 
     here = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
     record = read_record(here / "fixed_inclined.h5")

@@ -10,13 +10,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import dict_to_toml
+from vivjax._io.records import ModelInfo, Record, Run
+from vivjax._solvers.modes import cross_flow_frequencies
 from vivjax.calibration import build_problem, parse_calibration_config, read_record
-from vivjax.calibration.commands import synth_main
-from vivjax.calibration.problem import total_loss
-from vivjax.calibration.setups import SetupError, flexible_riser_model, rigid_cylinder_model
-from vivjax.io.config import dict_to_toml
-from vivjax.io.records import ModelInfo, Record, Run
-from vivjax.solvers.modes import cross_flow_frequencies
+from vivjax.calibration._commands import synth_main
+from vivjax.calibration._problem import total_loss
+from vivjax.calibration._setups import SetupError, flexible_riser_model, rigid_cylinder_model
 
 D, L, M, EI, EA, T_TOP = 0.04, 8.5, 2.0, 30.0, 5.0e6, 600.0
 SENSORS = [float(s) for s in np.linspace(0.85, 7.65, 4)]

@@ -8,6 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import dict_to_toml
+from vivjax._solvers.simulate import initial_state
 from vivjax.calibration import (
     CalibrationConfigError,
     ModelInfo,
@@ -25,10 +27,8 @@ from vivjax.calibration import (
     rigid_cylinder_model,
     write_record,
 )
-from vivjax.calibration.problem import compiled, theta_residuals
-from vivjax.calibration.synth import current_profile, validate_synth_table
-from vivjax.io.config import dict_to_toml
-from vivjax.solvers.simulate import initial_state
+from vivjax.calibration._problem import compiled, theta_residuals
+from vivjax.calibration._synth import current_profile, validate_synth_table
 
 RHO, NU = 1000.0, 1.0e-6
 D, L = 0.1, 1.0

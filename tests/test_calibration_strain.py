@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.records import ModelInfo, Record, Run, read_record, validate_record
 from vivjax.calibration import (
     build_problem,
     fit,
@@ -23,19 +24,18 @@ from vivjax.calibration import (
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.losses import (
+from vivjax.calibration._losses import (
     flexible_observation_residuals,
     make_flexible_run_data,
     with_flexible_measured,
 )
-from vivjax.calibration.modal import modal_projector, sine_mode_shapes
-from vivjax.calibration.setups import (
+from vivjax.calibration._modal import modal_projector, sine_mode_shapes
+from vivjax.calibration._setups import (
     bending_strain,
     flexible_riser_model,
     gauge_operator,
     interpolation_matrix,
 )
-from vivjax.io.records import ModelInfo, Record, Run, read_record, validate_record
 
 D, L, M, EI, T_TOP = 0.04, 8.5, 2.0, 30.0, 600.0
 EA_STIFF = 5.0e9  # axial strain T / EA ~ 1e-7: unstretched and stretched arc lengths agree
@@ -225,7 +225,7 @@ def test_nan_samples_of_accelerations_and_strain_are_valid():
     strain = np.ones((10, len(GAUGES)))
     strain[:, 3] = np.nan
     run = Run("u0.5", np.arange(10) * 0.1, tow_speed=0.5, acceleration_cf=acc, strain=strain)
-    from vivjax.io.records import _check_tree, _tree_from_record
+    from vivjax._io.records import _check_tree, _tree_from_record
 
     tree, problems = _tree_from_record(flexible_record(runs=(run,)))
     assert problems == [] and _check_tree(tree) == []
@@ -304,7 +304,7 @@ def test_nan_samples_are_masked_in_every_flexible_term():
         ),
     )
     ref = with_flexible_measured(ref, ref.measured_cf, ref.measured_tension)
-    from vivjax.calibration.losses import strain_statistics
+    from vivjax.calibration._losses import strain_statistics
 
     ref = eqx.tree_at(lambda d: d.rms_strain, ref, strain_statistics(ref.measured_strain, ref))
 
@@ -463,7 +463,7 @@ def test_tracking_of_a_bent_riser_is_its_displacement_at_the_targets():
     """Targets at arc lengths s_k read the node displacement from the rest shape,
     interpolated linearly: for x = b sin(pi s / L), y = a sin(pi s / L) the closed form
     to the interpolation error (pi h / L)^2 / 8, exact at the nodes."""
-    from vivjax.solvers.simulate import initial_state
+    from vivjax._solvers.simulate import initial_state
 
     model, s = bent_model()
     a, b = 0.02, -0.01
@@ -475,7 +475,7 @@ def test_tracking_of_a_bent_riser_is_its_displacement_at_the_targets():
     state = initial_state(model, jnp.asarray(r))
     states = jax.tree.map(lambda x: x[None], state)
     sw = jnp.asarray(interpolation_matrix(np.asarray(model.arc_length), np.asarray(SENSORS)))
-    from vivjax.calibration.setups import observe_flexible
+    from vivjax.calibration._setups import observe_flexible
 
     obs = observe_flexible(model, jnp.zeros(1), states, sw, None, tw)
     shape = np.sin(np.pi * targets / L)

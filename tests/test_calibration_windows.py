@@ -27,7 +27,7 @@ from vivjax.calibration import (
     simulated_observations,
     write_record,
 )
-from vivjax.calibration.noise import NOISE_FACTOR, WARNING
+from vivjax.calibration._noise import NOISE_FACTOR, WARNING
 
 D, L, MASS, AMPLITUDE = 0.1, 1.0, 10.0, 0.05
 PERIODS = (0.5, 1.0, 2.0)

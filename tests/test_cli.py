@@ -170,7 +170,7 @@ def test_outputs_never_overwrite_inputs(tmp_path, capsys):
 
 
 def test_one_writer_per_output(tmp_path):
-    from vivjax.io.files import OutputError, OutputLock
+    from vivjax._io.files import OutputError, OutputLock
 
     out = tmp_path / "out.h5"
     with OutputLock(out):
@@ -231,7 +231,7 @@ def _table_config(tmp_path, cd):
 @pytest.mark.slow
 def test_resume_refuses_changed_inputs(tmp_path, capsys):
     from vivjax import pipeline
-    from vivjax.io.config import load_config
+    from vivjax._io.config import load_config
 
     cfg = _table_config(tmp_path, 1.0)
     out = tmp_path / "t.h5"
@@ -365,7 +365,7 @@ def test_a_failed_write_mid_run_resumes_to_the_uninterrupted_file(tmp_path, monk
     uninterrupted file bit for bit."""
     import errno
 
-    from vivjax.io import results_file
+    from vivjax._io import results_file
 
     cfg = beam(tmp_path, FULL_DISK)
     assert main(["run", str(cfg), "-o", str(tmp_path / "whole.h5"), "--no-progress"]) == 0
@@ -460,7 +460,7 @@ def test_progress_lines_in_a_log_and_no_notebook_widget_needed(monkeypatch):
     lines carrying tqdm-style postfix values, never a widget bar."""
     import io
 
-    from vivjax.progress import LineProgress, progress_bar
+    from vivjax._progress import LineProgress, progress_bar
 
     monkeypatch.setattr(sys, "stderr", io.StringIO())
     bar = progress_bar(3, "calibrate", "it", None)

@@ -1,6 +1,6 @@
 """The command layer: one module per verb under ``vivjax._cli``, errors turned into exit
 statuses in one place (``vivjax._exit.exit_status``, called by ``vivjax.cli.main``), one
-interrupt type, and every output through ``vivjax.io.files.claim_output``."""
+interrupt type, and every output through ``vivjax._io.files.claim_output``."""
 
 import ast
 import hashlib
@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from vivjax._errors import RunError, UserError
+from vivjax._interrupts import Interrupted
 from vivjax.cli import _parser, main
-from vivjax.errors import RunError, UserError
-from vivjax.interrupts import Interrupted
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "vivjax"
@@ -85,7 +85,7 @@ def test_errors_become_exit_statuses_in_one_place(monkeypatch, capsys, error, st
 
 
 def test_a_config_error_says_so(monkeypatch, capsys):
-    from vivjax.io.schema import ConfigError
+    from vivjax._io.schema import ConfigError
 
     _raising(monkeypatch, ConfigError(["riser.lenght: unknown key", "riser.segments: missing"]))
     assert main(["check", "c.toml"]) == 2
@@ -120,9 +120,9 @@ def test_no_other_module_maps_errors_to_statuses():
 
 
 def test_the_three_interrupts_are_one_type():
-    from vivjax.calibration.optimise import FitInterrupted
-    from vivjax.pipeline import RunInterrupted
-    from vivjax.sweep.run import SweepInterrupted
+    from vivjax._pipeline import RunInterrupted
+    from vivjax.calibration._optimise import FitInterrupted
+    from vivjax.sweep._run import SweepInterrupted
 
     assert SweepInterrupted is FitInterrupted is RunInterrupted is Interrupted
     assert issubclass(Interrupted, RuntimeError)
@@ -143,13 +143,13 @@ def no_fit(monkeypatch):
         raise AssertionError("the command started work before refusing its output")
 
     for name in ("build_problem", "synthesize_record"):
-        monkeypatch.setattr(f"vivjax.calibration.commands.{name}", must_not_run)
+        monkeypatch.setattr(f"vivjax.calibration._commands.{name}", must_not_run)
 
 
 def test_calibrate_main_refuses_its_own_record_as_output(tmp_path, capsys, no_fit):
     """The script entry point goes through the same output claim and the same mapping:
     ``-o`` onto the record it reads is one line, status 2, the record untouched."""
-    from vivjax.calibration.commands import calibrate_main
+    from vivjax.calibration._commands import calibrate_main
 
     record = tmp_path / "forced.h5"
     shutil.copy(RIGID / "forced.h5", record)
@@ -165,7 +165,7 @@ def test_calibrate_main_refuses_its_own_record_as_output(tmp_path, capsys, no_fi
 
 
 def test_synth_main_refuses_its_own_config_as_output(tmp_path, capsys, no_fit):
-    from vivjax.calibration.commands import synth_main
+    from vivjax.calibration._commands import synth_main
 
     cfg = tmp_path / "synth.toml"
     cfg.write_text((RIGID / "synth_fixed_rough.toml").read_text())

@@ -6,9 +6,9 @@ import sys
 import pytest
 import yaml
 
+from vivjax._io.build import build_model
+from vivjax._io.config import ConfigError, parse_config, schema_markdown
 from vivjax.cli import main
-from vivjax.io.build import build_model
-from vivjax.io.config import ConfigError, parse_config, schema_markdown
 
 from cases import catenary
 
@@ -124,9 +124,9 @@ def test_calibration_key_tables_are_current():
     table (its own section), and synth's without `synth.hydrodynamics` (the model's)."""
     from pathlib import Path
 
+    from vivjax._io.schema import schema_markdown as markdown
     from vivjax.calibration import config as calibration_config
     from vivjax.calibration import synth
-    from vivjax.io.schema import schema_markdown as markdown
 
     def without(table, prefix):
         rows = [r for r in table.splitlines() if not r.startswith(f"| `{prefix}")]
@@ -158,7 +158,7 @@ def test_cli_xla_flags_keep_the_users_own():
 def test_the_yaml_example_is_the_toml_example():
     from pathlib import Path
 
-    from vivjax.io.config import load_config
+    from vivjax._io.config import load_config
 
     here = Path(__file__).resolve().parents[1] / "experiments" / "scr_3000m"
     assert load_config(here / "riser.yaml").data == load_config(here / "riser.toml").data

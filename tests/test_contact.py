@@ -6,9 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.dynamics import mechanical_energy
-from vivjax.post.quantities import batched_dynamic_results
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._physics.dynamics import mechanical_energy
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax.post._quantities import batched_dynamic_results
 
 from cases import AIR
 from support import model_from, statics_from, straight

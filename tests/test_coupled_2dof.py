@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from cases import spring_cylinder
 from support import model_from, straight

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from vivjax import rayleigh_coefficients, with_structural_damping
+from vivjax._io.config import parse_config
+from vivjax._physics.dynamics import external_forces
+from vivjax._physics.structure import dissipation
+from vivjax._pipeline import run_statics
+from vivjax._solvers.modes import solve_modes
+from vivjax._solvers.simulate import initial_state, simulate
+from vivjax._solvers.verlet import damping_rate_bound, highest_frequency_bound, stable_time_step
 from vivjax.cli import main
-from vivjax.io.config import parse_config
-from vivjax.physics.dynamics import external_forces
-from vivjax.physics.structure import dissipation
-from vivjax.pipeline import run_statics
-from vivjax.solvers.modes import solve_modes
-from vivjax.solvers.simulate import initial_state, simulate
-from vivjax.solvers.verlet import damping_rate_bound, highest_frequency_bound, stable_time_step
 
 from cases import AIR
 
@@ -156,7 +156,7 @@ def test_the_example_riser_decays_at_its_modal_ratio():
     water without drag or lift, released from its static shape plus 0.1 m of its first
     mode (out of plane, 72 s): the logarithmic decrement of the modal coordinate over four
     periods gives 0.5 % of critical within 5 % (IMEX at its default step)."""
-    from vivjax.io.config import default_config_path
+    from vivjax._io.config import default_config_path
 
     text = default_config_path().read_text()
     text = text.replace('drag_normal = "dnv_smooth"', "drag_normal = 0.0")

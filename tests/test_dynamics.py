@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.dynamics import mechanical_energy, node_forces
-from vivjax.post.quantities import dynamic_results
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
+from vivjax._physics.dynamics import mechanical_energy, node_forces
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax.post._quantities import dynamic_results
 
 from cases import forced_riser, pendulum_beam
 from support import model_from, straight

@@ -1,4 +1,4 @@
-"""Envelopes, RMS A/D of the motion and range graphs (vivjax.post.envelopes)."""
+"""Envelopes, RMS A/D of the motion and range graphs (vivjax.post._envelopes)."""
 
 import jax
 import numpy as np

@@ -1,4 +1,4 @@
-"""Rainflow counting, DNV-RP-C203 S-N curves, Miner's sum, lives (vivjax.post.fatigue)."""
+"""Rainflow counting, DNV-RP-C203 S-N curves, Miner's sum, lives (vivjax.post._fatigue)."""
 
 import math
 from collections import defaultdict

@@ -1,4 +1,4 @@
-"""The lean constant-step loop (vivjax.solvers.fixed_step): the same trajectory as the solvers
+"""The lean constant-step loop (vivjax._solvers.fixed_step): the same trajectory as the solvers
 driven by diffrax's loop, reverse-mode gradients with the step ends on the outputs
 against central finite differences, and a vmapped batch against single runs."""
 
@@ -8,12 +8,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.coefficients import CoefficientTable
-from vivjax.solvers.fixed_step import BLOCK_STEPS, integrate_fixed_step
-from vivjax.solvers.imex import default_time_step
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.solvers.verlet import stable_time_step
+from vivjax._physics.coefficients import CoefficientTable
+from vivjax._solvers.fixed_step import BLOCK_STEPS, integrate_fixed_step
+from vivjax._solvers.imex import default_time_step
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax._solvers.verlet import stable_time_step
 
 from cases import WAKE, forced_riser
 from support import (
@@ -136,7 +136,7 @@ def test_other_checkpoint_policies_give_the_same_gradient(
     tension_loss, reverse_gradient, checkpoint
 ):
     """checkpoint="step" stores other residuals but runs the same arithmetic;
-    "batched" runs the reverse pass written in vivjax.solvers.fixed_step (steps linearised in
+    "batched" runs the reverse pass written in vivjax._solvers.fixed_step (steps linearised in
     vmapped blocks; this riser carries the wake oscillator's stiff part in the solver
     state). Both: the same reverse gradient as the default to rounding, and the same
     loss."""

@@ -9,10 +9,10 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from vivjax.io.config import parse_config, validate_config
-from vivjax.io.records import RecordError, read_record
-from vivjax.io.schema import ConfigError, parse_text
-from vivjax.io.tables import load_table
+from vivjax._io.config import parse_config, validate_config
+from vivjax._io.records import RecordError, read_record
+from vivjax._io.schema import ConfigError, parse_text
+from vivjax._io.tables import load_table
 
 from cases import tensioned_beam
 
@@ -84,7 +84,7 @@ def test_random_config_data_is_a_config_error(raw):
     values,
 )
 def test_a_corrupted_value_in_a_valid_config_is_a_config_error(section, key, value):
-    from vivjax.io.config import dict_to_toml
+    from vivjax._io.config import dict_to_toml
 
     base = parse_text(tensioned_beam(6), "toml")
     base.setdefault(section, {})[key] = value

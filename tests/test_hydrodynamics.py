@@ -6,9 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.post.quantities import batched_dynamic_results
-from vivjax.solvers.modes import solve_modes
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.modes import solve_modes
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax.post._quantities import batched_dynamic_results
 
 from support import model_from, statics_from, straight
 
@@ -117,7 +117,7 @@ def test_internal_flow_forces_match_the_continuum():
     conveyed fluid pushes with -M U^2 w'' (centrifugal) - 2 M U dw'/dt (Coriolis) per unit
     length, M U = rho_i Q. A sine deflection (at rest) and a sine velocity (straight)
     checked at the interior nodes; the discretisation error is O((pi / N)^2)."""
-    from vivjax.physics.internal_flow import internal_flow_forces
+    from vivjax._physics.internal_flow import internal_flow_forces
 
     q, n, length = 0.02, 40, 10.0
     _, model, _ = model_from(flow_pipe(q, segments=n))
@@ -145,9 +145,9 @@ def test_the_flowing_switch_skips_only_zero_forces():
     """A model built without flow (``fluid.flowing`` false) leaves the internal-flow forces
     out; with a zero flow rate they are zero, so the node forces are the same as with the
     switch on. A flow rate set afterwards without the switch is refused by name."""
-    from vivjax.model import check_switches, with_switches
-    from vivjax.physics.dynamics import node_forces
-    from vivjax.solvers.simulate import simulate
+    from vivjax._model import check_switches, with_switches
+    from vivjax._physics.dynamics import node_forces
+    from vivjax._solvers.simulate import simulate
 
     _, model, _ = model_from(flow_pipe(0.0))
     assert not model.fluid.flowing
@@ -180,7 +180,7 @@ def test_the_flowing_switch_skips_only_zero_forces():
 
 
 def _total_fluid_force(model, t, r):
-    from vivjax.physics.dynamics import node_forces
+    from vivjax._physics.dynamics import node_forces
 
     ls = model.lift_model.initial_state(model.n_segments)
     f, _, _ = node_forces(model, t, r, jnp.zeros_like(r), ls)
@@ -188,7 +188,7 @@ def _total_fluid_force(model, t, r):
 
 
 def test_user_current_field_drives_the_drag():
-    from vivjax.physics.current import FieldCurrent
+    from vivjax._physics.current import FieldCurrent
 
     text = fixed_segment("none")
     _, model, _ = model_from(text)
@@ -213,7 +213,7 @@ def test_user_current_field_drives_the_drag():
 
 
 def test_waves_load_a_fixed_segment():
-    from vivjax.physics.waves import AiryWaves
+    from vivjax._physics.waves import AiryWaves
 
     text = fixed_segment("none").replace("surface_speed = 1.0", "surface_speed = 0.0")
     _, model, _ = model_from(text)
@@ -237,8 +237,8 @@ def test_waves_load_a_fixed_segment():
 def test_inclination_and_aspect_ratio_reach_the_drag():
     import jax
 
-    from vivjax.physics.coefficients import aspect_ratio_factor
-    from vivjax.physics.hydrodynamics import flow_inclination
+    from vivjax._physics.coefficients import aspect_ratio_factor
+    from vivjax._physics.hydrodynamics import flow_inclination
 
     np.testing.assert_allclose(
         flow_inclination(jnp.asarray([1.0, 1.0, 0.0, 0.0]), jnp.asarray([0.0, 1.0, 1.0, 0.0])),

@@ -13,12 +13,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.dynamics import mechanical_energy
-from vivjax.post.quantities import dynamic_results
-from vivjax.solvers.imex import IMEXNewmark, default_time_step
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.solvers.verlet import stable_time_step
+from vivjax._physics.dynamics import mechanical_energy
+from vivjax._solvers.imex import IMEXNewmark, default_time_step
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax._solvers.verlet import stable_time_step
+from vivjax.post._quantities import dynamic_results
 
 from cases import WAKE, forced_riser, pendulum_beam
 from support import model_from, straight

@@ -17,9 +17,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.solvers.imex import IMEXNewmark
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.verlet import damping_rate_bound, stable_time_step
+from vivjax._solvers.imex import IMEXNewmark
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.verlet import damping_rate_bound, stable_time_step
 
 from cases import pendulum_beam
 from support import model_from, straight

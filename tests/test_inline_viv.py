@@ -1,4 +1,4 @@
-"""In-line VIV (vivjax.physics.inline) on a spring-mounted rigid cylinder (one segment on
+"""In-line VIV (vivjax._physics.inline) on a spring-mounted rigid cylinder (one segment on
 elastic supports, free in-line only): lock-in and self-limited amplitude at the power
 balance of the Ce_IL table, no growth outside the excitation regions; the estimators at
 twice the cross-flow frequency; drag amplification against its closed forms; default off;
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.physics.dynamics import external_loads
-from vivjax.physics.hydrodynamics import segment_flow
-from vivjax.physics.inline import dnv_inline_amplitude, inline_excitation_table
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._physics.dynamics import external_loads
+from vivjax._physics.hydrodynamics import segment_flow
+from vivjax._physics.inline import dnv_inline_amplitude, inline_excitation_table
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from cases import spring_cylinder
 from support import model_from, straight
@@ -217,7 +217,7 @@ def test_drag_amplification_closed_form(law, closed_form):
 
 
 def test_default_off_and_config_errors():
-    from vivjax.io.config import ConfigError
+    from vivjax._io.config import ConfigError
 
     _, model, _ = model_from(cylinder(""))
     assert model.inline is None

@@ -105,7 +105,7 @@ def test_interrupted_run_resumes_to_the_same_file(tmp_path, monkeypatch, solver)
     """Also for a constant-step solver whose default step depends on the state: the
     resumed run takes the uninterrupted run's step."""
     from vivjax import pipeline
-    from vivjax.io.config import load_config
+    from vivjax._io.config import load_config
 
     cfg = tmp_path / "beam.toml"
     cfg.write_text(

@@ -1,4 +1,4 @@
-"""Tests of vivjax.physics.irregular_waves: spectra, discretisation, stretched kinematics.
+"""Tests of vivjax._physics.irregular_waves: spectra, discretisation, stretched kinematics.
 
 References: DNV-RP-C205 3.5.5 (JONSWAP, Pierson-Moskowitz) and 3.5.8 (cos^n spreading),
 Wheeler (1970) stretching, linear (Airy) kinematics (docs/references.md#irregular-seas).
@@ -15,9 +15,9 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 from scipy.signal import welch
 
-from vivjax.io.build import build_model
-from vivjax.io.config import ConfigError, parse_config
-from vivjax.physics.irregular_waves import (
+from vivjax._io.build import build_model
+from vivjax._io.config import ConfigError, parse_config
+from vivjax._physics.irregular_waves import (
     FREQUENCY_BAND,
     IrregularWaves,
     dnv_peak_enhancement,
@@ -26,7 +26,7 @@ from vivjax.physics.irregular_waves import (
     pierson_moskowitz_spectrum,
     spreading_function,
 )
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from cases import forced_riser
 from support import straight

@@ -3,7 +3,7 @@ seeded moments (start-up, compilation, mid-chunk, between a write and its rename
 final file is written, after its rename), then resumed until done, write the file of an
 uninterrupted run bit for bit; a damaged chunk is run again; a resumed sweep refuses a
 changed input file. The kill points inside a write are the ``VIVJAX_FAULT_POINT`` hook of
-:func:`vivjax.io.files.fault_point`."""
+:func:`vivjax._io.files.fault_point`."""
 
 import argparse
 import os
@@ -19,8 +19,8 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax._io.files import FAULT_POINT_VARIABLE
 from vivjax.cli import main
-from vivjax.io.files import FAULT_POINT_VARIABLE
 
 from cases import tensioned_beam
 
@@ -285,7 +285,7 @@ def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     and a stray temporary file: resume keeps the chunks before the first damaged one, runs
     the rest again and writes the uninterrupted file bit for bit."""
     from vivjax import pipeline
-    from vivjax.io.config import load_config
+    from vivjax._io.config import load_config
 
     cfg = tmp_path / "beam.toml"
     cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 9.6", "duration = 0.8")))
@@ -321,8 +321,8 @@ def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkey
     name, marked ``incomplete``, equal to the first outputs of the whole run, and no
     partial folder."""
     from vivjax import pipeline
-    from vivjax.io.config import load_config
-    from vivjax.solvers.simulate import SimulationError
+    from vivjax._io.config import load_config
+    from vivjax._solvers.simulate import SimulationError
 
     cfg = tmp_path / "beam.toml"
     cfg.write_text(tensioned_beam(6, extra=RUN.replace("duration = 9.6", "duration = 0.8")))
@@ -362,9 +362,9 @@ def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, cap
     sweep = tmp_path / "sweep.toml"
     sweep.write_text(SWEEP.replace("0.4, 0.5, 0.6, 0.7", "0.4, 0.5"))
     out = tmp_path / "s.sweep.h5"
-    from vivjax.sweep.command import sweep_from_args
-    from vivjax.sweep.config import load_sweep
-    from vivjax.sweep.run import SweepInterrupted, run_sweep
+    from vivjax.sweep._command import sweep_from_args
+    from vivjax.sweep._config import load_sweep
+    from vivjax.sweep._run import SweepInterrupted, run_sweep
 
     def resume():
         args = dict(config=str(sweep), output=str(out), resume=True, no_plots=True)
@@ -399,8 +399,8 @@ def test_sweep_resume_refuses_a_changed_table_and_a_damaged_header(tmp_path, cap
 def test_damaged_calibration_checkpoint_is_one_line(tmp_path):
     """A checkpoint whose contents no longer match its checksum, or that does not open,
     is refused naming the file (a ConfigError: exit 2)."""
-    from vivjax.calibration.config import CalibrationConfigError
-    from vivjax.calibration.optimise import load_checkpoint, save_checkpoint
+    from vivjax.calibration._config import CalibrationConfigError
+    from vivjax.calibration._optimise import load_checkpoint, save_checkpoint
 
     path = tmp_path / "c.checkpoint.h5"
     state = (np.zeros(3), np.ones(2, dtype=np.int32))

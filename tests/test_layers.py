@@ -14,20 +14,20 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "vivjax"
 
-BASE = {"_version", "_precision", "_lazy", "errors", "progress", "interrupts", "workers"}
+BASE = {"_version", "_precision", "_lazy", "_errors", "_progress", "_interrupts", "_workers"}
 #: the layers a layer may import, besides itself
 ALLOWED = {
     **{name: set() for name in BASE},
-    "_exit": {"errors", "interrupts"},  # the exit statuses of the error families
-    "model": BASE | {"physics"},
-    "physics": BASE | {"model"},
-    "solvers": BASE | {"model", "physics"},
-    "io": BASE | {"_exit", "model", "physics"},
-    "post": BASE | {"model", "physics", "solvers", "io"},
-    "pipeline": BASE | {"model", "physics", "solvers", "io", "post"},
-    "sweep": BASE | {"_exit", "model", "physics", "solvers", "io", "post", "pipeline"},
-    "viv": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
-    "calibration": BASE | {"_exit", "model", "physics", "solvers", "io", "post"},
+    "_exit": {"_errors", "_interrupts"},  # the exit statuses of the error families
+    "_model": BASE | {"_physics"},
+    "_physics": BASE | {"_model"},
+    "_solvers": BASE | {"_model", "_physics"},
+    "_io": BASE | {"_exit", "_model", "_physics"},
+    "post": BASE | {"_model", "_physics", "_solvers", "_io"},
+    "_pipeline": BASE | {"_model", "_physics", "_solvers", "_io", "post"},
+    "sweep": BASE | {"_exit", "_model", "_physics", "_solvers", "_io", "post", "_pipeline"},
+    "viv": BASE | {"_model", "_physics", "_solvers", "_io", "post", "_pipeline"},
+    "calibration": BASE | {"_exit", "_model", "_physics", "_solvers", "_io", "post"},
 }
 TOP = {"cli", "_cli", "__init__"}  # may import anything
 
@@ -101,7 +101,7 @@ def test_no_module_imports_itself_through_others():
 def test_the_rules_reject_an_upward_import(tmp_path):
     """The check itself: a physics module that imports post is reported."""
     module = tmp_path / "bad.py"
-    module.write_text("def f():\n    from vivjax.post.fatigue import miner\n")
+    module.write_text("def f():\n    from vivjax.post._fatigue import miner\n")
     ((line, target),) = _imports(module)
-    assert (line, target) == (2, "vivjax.post.fatigue.miner")
-    assert _layer(target) not in ALLOWED["physics"]
+    assert (line, target) == (2, "vivjax.post._fatigue.miner")
+    assert _layer(target) not in ALLOWED["_physics"]

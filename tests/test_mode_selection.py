@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.errors import UserError
-from vivjax.io.config import ConfigError
-from vivjax.physics.builtin_tables import excitation_table
-from vivjax.physics.hydrodynamics import segment_flow
-from vivjax.physics.lift import ModalResponseLift, ResponseLift, SegmentFlow
-from vivjax.solvers.modes import with_lift_modes
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._errors import UserError
+from vivjax._io.config import ConfigError
+from vivjax._physics.builtin_tables import excitation_table
+from vivjax._physics.hydrodynamics import segment_flow
+from vivjax._physics.lift import ModalResponseLift, ResponseLift, SegmentFlow
+from vivjax._solvers.modes import with_lift_modes
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from support import assert_gradient_matches_central_differences, model_from, straight
 

@@ -22,8 +22,8 @@ from test_mode_selection import (
     uniform,
 )
 
-from vivjax.solvers.modes import with_lift_modes, with_structural_damping
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.modes import with_lift_modes, with_structural_damping
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from support import model_from, straight
 

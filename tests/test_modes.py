@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vivjax.solvers.modes import solve_modes
+from vivjax._solvers.modes import solve_modes
 
 from cases import tensioned_beam
 from support import statics_from

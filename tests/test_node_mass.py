@@ -5,8 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.model import Boundary
-from vivjax.physics.node_mass import NodeMass
+from vivjax._model import Boundary
+from vivjax._physics.node_mass import NodeMass
 
 
 def _random_mass(key, nodes=7, zero_ends=False):

@@ -16,6 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.records import Run
 from vivjax.calibration import (
     build_problem,
     noise_check,
@@ -23,21 +24,20 @@ from vivjax.calibration import (
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.flexible_residuals import (
+from vivjax.calibration._flexible_residuals import (
     FLEXIBLE_TERMS,
     flexible_observation_residuals,
     make_flexible_run_data,
     with_flexible_measured,
 )
-from vivjax.calibration.modal import modal_projector, sine_mode_shapes
-from vivjax.calibration.noise import (
+from vivjax.calibration._modal import modal_projector, sine_mode_shapes
+from vivjax.calibration._noise import (
     FLEXIBLE_NOISE_CHANNELS,
     NOISE_FACTOR,
     WARNING,
     _flexible_changes,
 )
-from vivjax.calibration.setups import gauge_operator, interpolation_matrix
-from vivjax.io.records import Run
+from vivjax.calibration._setups import gauge_operator, interpolation_matrix
 
 D, L = 0.04, 8.5
 SENSORS = np.linspace(0.85, 7.65, 8)
@@ -82,8 +82,8 @@ def _run_and_data():
         tracking_cf=track_cf,
         tracking_il=track_il,
     )
-    from vivjax.calibration.setups import flexible_riser_model
-    from vivjax.io.records import ModelInfo, Record
+    from vivjax._io.records import ModelInfo, Record
+    from vivjax.calibration._setups import flexible_riser_model
 
     info = ModelInfo(
         diameter=D,

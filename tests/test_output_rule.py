@@ -73,10 +73,10 @@ def no_work(monkeypatch):
     cluster or client, a fit, a synthetic record. Each of them raises here, so a missing
     check fails the test at once instead of starting it."""
     for target in (
-        "vivjax.sweep.run.make_plan",
-        "vivjax.sweep.distributed.dask_client",
-        "vivjax.calibration.commands.build_problem",
-        "vivjax.calibration.commands.synthesize_record",
+        "vivjax.sweep._run.make_plan",
+        "vivjax.sweep._distributed.dask_client",
+        "vivjax.calibration._commands.build_problem",
+        "vivjax.calibration._commands.synthesize_record",
     ):
         monkeypatch.setattr(target, _must_not_run)
     distributed = pytest.importorskip("distributed")
@@ -136,7 +136,7 @@ def result(tmp_path_factory) -> Path:
 def partial(tmp_path_factory) -> Path:
     """The partial file of a run stopped after its first chunk."""
     from vivjax import pipeline
-    from vivjax.io.config import load_config
+    from vivjax._io.config import load_config
 
     folder = tmp_path_factory.mktemp("partial")
     out = folder / "run.h5"
@@ -176,7 +176,7 @@ def test_synth_never_writes_over_its_config_or_a_table_it_names(tmp_path, capsys
 
 
 def test_sweep_never_writes_over_a_table_of_its_base_config(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("vivjax.sweep.run.make_plan", _must_not_run)
+    monkeypatch.setattr("vivjax.sweep._run.make_plan", _must_not_run)
     cfg = write_sweep(tmp_path)
     inputs = [cfg, tmp_path / "base.toml", tmp_path / "cd.csv"]
     for target in inputs:
@@ -193,7 +193,7 @@ def test_run_verbs_and_plot_share_the_rule(tmp_path, capsys, result):
 
 
 def test_one_writer_at_a_time_for_every_verb(tmp_path, capsys, result, no_work):
-    from vivjax.io.files import claim_output
+    from vivjax._io.files import claim_output
 
     shutil.copy(RIGID / "forced.h5", tmp_path / "forced.h5")
     cal = tmp_path / "cal.toml"
@@ -270,9 +270,9 @@ def test_sweep_scheduler_must_be_an_address(tmp_path, capsys, address, no_work):
 
 
 def test_a_sweep_of_too_many_cases_is_refused_with_its_axes(tmp_path, capsys, monkeypatch, no_work):
-    from vivjax.sweep.config import MAX_CASES
+    from vivjax.sweep._config import MAX_CASES
 
-    monkeypatch.setattr("vivjax.sweep.config._check_cases", _must_not_run)
+    monkeypatch.setattr("vivjax.sweep._config._check_cases", _must_not_run)
     cfg = write_sweep(
         tmp_path,
         SWEEP
@@ -299,7 +299,7 @@ range = {start = 2.0, stop = 3.0, num = 500}
 
 
 def test_a_chunk_too_large_for_the_memory_is_refused_naming_the_key(tmp_path, capsys, no_work):
-    from vivjax.sweep.config import machine_memory
+    from vivjax.sweep._config import machine_memory
 
     chunk = 10**9
     cfg = write_sweep(tmp_path, SWEEP + f"[sweep.execution]\nchunk_cases = {chunk}\n")
@@ -312,8 +312,8 @@ def test_a_chunk_too_large_for_the_memory_is_refused_naming_the_key(tmp_path, ca
 
 
 def test_building_the_cases_of_a_sweep_reports_progress(tmp_path, capsys):
-    from vivjax.sweep.config import load_sweep
-    from vivjax.sweep.run import make_plan
+    from vivjax.sweep._config import load_sweep
+    from vivjax.sweep._run import make_plan
 
     sweep = load_sweep(write_sweep(tmp_path))
     capsys.readouterr()
@@ -328,7 +328,7 @@ def test_building_the_cases_of_a_sweep_reports_progress(tmp_path, capsys):
 #: ``vivjax sweep`` whose set-up (the plan of every case) receives SIGTERM
 _TERM_IN_SETUP = """
 import os, signal, sys
-import vivjax.sweep.run as run
+import vivjax.sweep._run as run
 def make_plan(sweep, **options):
     os.kill(os.getpid(), signal.SIGTERM)
     raise AssertionError("SIGTERM did not stop the set-up")
@@ -357,7 +357,7 @@ def test_sigterm_while_a_sweep_is_set_up_stops_with_a_message(tmp_path):
 
 
 def test_claim_output_refuses_a_lock_file_that_is_an_input(tmp_path):
-    from vivjax.io.files import OutputError, claim_output
+    from vivjax._io.files import OutputError, claim_output
 
     lock = tmp_path / "out.h5.lock"
     lock.write_text("an input\n")
@@ -379,7 +379,7 @@ def test_local_workers_ignore_the_terminals_ctrl_c():
     import signal
 
     pytest.importorskip("distributed")
-    from vivjax.sweep.distributed import dask_client
+    from vivjax.sweep._distributed import dask_client
 
     with dask_client(workers=1) as client:
         handlers = client.run(_sigint_handler)

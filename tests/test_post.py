@@ -8,12 +8,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._physics.structure import curvature_binormal, joint_stiffness
 from vivjax.cli import main
-from vivjax.physics.structure import curvature_binormal, joint_stiffness
-from vivjax.post.command import ENVELOPES
-from vivjax.post.fatigue_config import fatigue_markdown
-from vivjax.post.hot_spots import hot_spot_bending
-from vivjax.post.stresses import lame_stresses, pipe_section
+from vivjax.post._command import ENVELOPES
+from vivjax.post._fatigue_config import fatigue_markdown
+from vivjax.post._hot_spots import hot_spot_bending
+from vivjax.post._stresses import lame_stresses, pipe_section
 
 from cases import cantilever, tensioned_beam
 from support import model_from, straight

@@ -1,5 +1,5 @@
 """Forced -> free: the free-vibration response curve of a spring-mounted cylinder from
-coefficient tables (vivjax.calibration.prediction).
+coefficient tables (vivjax.calibration._prediction).
 
 The locked-in response is checked against the two balances it must satisfy (the power of
 the excitation against the structural and drag damping over a cycle, and the frequency
@@ -18,13 +18,13 @@ from scipy.optimize import fsolve
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration.prediction import (  # noqa: E402
+from vivjax._io.tables import load_table  # noqa: E402
+from vivjax._physics.builtin_tables import excitation_table  # noqa: E402
+from vivjax.calibration._prediction import (  # noqa: E402
     FreeResponseCurve,
     free_response_curve,
     lock_in_range,
 )
-from vivjax.io.tables import load_table  # noqa: E402
-from vivjax.physics.builtin_tables import excitation_table  # noqa: E402
 
 CAMPAIGN = Path(__file__).resolve().parents[1] / "calibration" / "rigid_cylinder"
 RHO, D, MASS_RATIO, ZETA, FN, CD = 1000.0, 0.325, 2.5, 0.005, 0.5, 1.2

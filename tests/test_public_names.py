@@ -160,15 +160,15 @@ def non_public_uses(code: str) -> list[str]:
 
 def test_the_check_finds_internal_names():
     code = (
-        "import vivjax\nimport vivjax.sweep\nfrom vivjax.physics.lift import _cross_flow\n"
+        "import vivjax\nimport vivjax.sweep\nfrom vivjax._physics.lift import _cross_flow\n"
         "from vivjax import load_config, rhs\nvivjax.sweep.run_sweep\nvivjax.io.config.x\n"
         "vivjax.solve_statics(1)\nfrom vivjax import post\npost.fatigue.x\n"
     )
     assert non_public_uses(code) == [
-        "line 3: vivjax.physics.lift._cross_flow",
+        "line 3: vivjax._physics.lift._cross_flow",
         "line 4: vivjax.rhs",
         "line 6: vivjax.io.config.x",
-        "line 9: vivjax.post.fatigue.x",
+        "line 9: vivjax.post._fatigue.x",
     ]
 
 
@@ -179,3 +179,18 @@ def test_examples_use_only_public_names():
             continue
         wrong += [f"{where}, {line}" for line in non_public_uses(code)]
     assert not wrong, "\n".join(wrong)
+
+
+def test_every_module_behind_the_namespaces_is_private():
+    """A module is a public namespace, the console entry point ``vivjax.cli``, or private:
+    its name or a package above it begins with ``_``."""
+    src = ROOT / "src"
+    public = {*NAMESPACES, "vivjax.cli"}
+    wrong = []
+    for path in sorted((src / "vivjax").rglob("*.py")):
+        name = ".".join(path.relative_to(src).with_suffix("").parts).removesuffix(".__init__")
+        if name in public:
+            continue
+        if not any(part.startswith("_") for part in name.split(".")[1:]):
+            wrong.append(name)
+    assert not wrong, f"public modules outside the namespaces: {wrong}"

@@ -12,10 +12,10 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax._io.record_import import IMPORT_SCHEMA, import_record
+from vivjax._io.records import read_record, validate_record
+from vivjax._io.schema import ConfigError, schema_markdown
 from vivjax.cli import main
-from vivjax.io.record_import import IMPORT_SCHEMA, import_record
-from vivjax.io.records import read_record, validate_record
-from vivjax.io.schema import ConfigError, schema_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "calibration" / "record_import"
@@ -418,7 +418,7 @@ def test_example_calibrates_its_drag_coefficient(tmp_path, capsys):
     """The imported example through ``vivjax calibrate``: CD = 1.2 (the synthetic truth)
     to 1 %, about three standard errors of the zero estimated from the rest intervals at
     the slowest tow (white noise 0.2 N over 3.2 s at 100 Hz on a drag of 8 N)."""
-    from vivjax.calibration.commands import calibrate_main
+    from vivjax.calibration._commands import calibrate_main
 
     assert (
         main(["record", "import", str(EXAMPLE / "import.toml"), "-o", str(tmp_path / "tank.h5")])

@@ -6,12 +6,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.io.build import build_model, input_files
-from vivjax.io.config import ConfigError, parse_config
-from vivjax.physics.dynamics import external_loads
-from vivjax.physics.hydrodynamics import segment_flow
-from vivjax.physics.lift import NoLift, RecordLift, record_shifts
-from vivjax.solvers.simulate import initial_state, simulate
+from vivjax._io.build import build_model, input_files
+from vivjax._io.config import ConfigError, parse_config
+from vivjax._physics.dynamics import external_loads
+from vivjax._physics.hydrodynamics import segment_flow
+from vivjax._physics.lift import NoLift, RecordLift, record_shifts
+from vivjax._solvers.simulate import initial_state, simulate
 
 from cases import tensioned_beam
 

@@ -1,4 +1,4 @@
-"""Tests of vivjax.io.records and vivjax.io.record_csv: the towing-tank record format,
+"""Tests of vivjax._io.records and vivjax._io.record_csv: the towing-tank record format,
 its I/O and CSV import."""
 
 import dataclasses
@@ -708,7 +708,7 @@ def test_noise_std_of_an_unmeasured_channel_is_refused(tmp_path):
 def test_record_attribute_rules_are_schemas_that_match_the_reference_table():
     """The attributes' rules are config-engine keys; docs/records.md gives each the same
     unit and the same bound (> 0 or >= 0)."""
-    from vivjax.io.records import ENVIRONMENT_ATTRS, MODEL_ATTRS, RUN_ATTRS
+    from vivjax._io.records import ENVIRONMENT_ATTRS, MODEL_ATTRS, RUN_ATTRS
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "records.md").read_text()
     groups = {"/model": MODEL_ATTRS, "/environment": ENVIRONMENT_ATTRS, "/runs/<name>": RUN_ATTRS}

@@ -1,11 +1,11 @@
-"""The A/D and frequency estimator (vivjax.physics.response) on prescribed motions."""
+"""The A/D and frequency estimator (vivjax._physics.response) on prescribed motions."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.response import N_ESTIMATOR_STATES, estimate, estimator_rates, filter_rate
+from vivjax._physics.response import N_ESTIMATOR_STATES, estimate, estimator_rates, filter_rate
 
 D, U, ST = 0.1, 0.5, 0.2  # Strouhal frequency St U / D = 1 Hz
 STEPS_PER_CYCLE = 200  # RK4 steps per Strouhal period: integration error far below 1e-4

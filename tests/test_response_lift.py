@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.io.config import ConfigError
-from vivjax.physics.builtin_tables import excitation_table
-from vivjax.physics.hydrodynamics import segment_flow
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._io.config import ConfigError
+from vivjax._physics.builtin_tables import excitation_table
+from vivjax._physics.hydrodynamics import segment_flow
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from cases import spring_cylinder
 from support import model_from, statics_from, straight

@@ -12,9 +12,9 @@ import pytest
 import yaml
 
 import vivjax
-from vivjax.io.files import IncompleteResultError
-from vivjax.io.results_file import QUANTITIES, ResultWriter, dataset_path, write_static_file
-from vivjax.io.schema import ConfigError
+from vivjax._io.files import IncompleteResultError
+from vivjax._io.results_file import QUANTITIES, ResultWriter, dataset_path, write_static_file
+from vivjax._io.schema import ConfigError
 
 from cases import tensioned_beam
 
@@ -202,8 +202,8 @@ def test_a_writer_refuses_an_unknown_format(tmp_path):
 def test_yaml_description_in_the_plots_and_the_rebuilt_model(files, tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 
-    from vivjax.post.load_cases import read_case
-    from vivjax.post.plots import plot_result
+    from vivjax.post._load_cases import read_case
+    from vivjax.post._plots import plot_result
 
     d, run, _ = files
     assert vivjax.load_config(d / "beam.yaml").format == "yaml"

@@ -7,7 +7,7 @@ import pytest
 from test_kill_resume import assert_same_file
 
 from vivjax import pipeline
-from vivjax.io.config import load_config
+from vivjax._io.config import load_config
 
 from cases import tensioned_beam
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from vivjax.io.schema import (
+from vivjax._io.schema import (
     INVALID,
     ConfigError,
     Key,
@@ -145,11 +145,11 @@ def test_schema_markdown_names_the_new_kinds():
 def test_the_solver_keys_are_one_schema_with_each_configs_defaults():
     """Model, calibration and synth configs share the solver keys; each keeps its own
     tolerances, and the solver names are the solvers the simulator has."""
-    from vivjax.calibration.config import SCHEMA as CALIBRATION
-    from vivjax.calibration.synth import TABLE_SCHEMA as SYNTH
-    from vivjax.io.config import SCHEMA as MODEL
-    from vivjax.io.config import SOLVER_NAMES
-    from vivjax.solvers.simulate import SOLVERS
+    from vivjax._io.config import SCHEMA as MODEL
+    from vivjax._io.config import SOLVER_NAMES
+    from vivjax._solvers.simulate import SOLVERS
+    from vivjax.calibration._config import SCHEMA as CALIBRATION
+    from vivjax.calibration._synth import TABLE_SCHEMA as SYNTH
 
     assert set(SOLVER_NAMES) == set(SOLVERS)
     tables = (MODEL["simulation"], CALIBRATION["calibration"]["simulation"], SYNTH)
@@ -163,9 +163,9 @@ def test_the_solver_keys_are_one_schema_with_each_configs_defaults():
 
 
 def test_every_time_window_is_the_interval_kind():
-    from vivjax.calibration.config import SCHEMA as CALIBRATION
-    from vivjax.calibration.synth import RUN_SCHEMA
-    from vivjax.sweep.config import SWEEP_SCHEMA
+    from vivjax.calibration._config import SCHEMA as CALIBRATION
+    from vivjax.calibration._synth import RUN_SCHEMA
+    from vivjax.sweep._config import SWEEP_SCHEMA
 
     data = CALIBRATION["calibration"]["data"]
     for key in (
@@ -178,7 +178,7 @@ def test_every_time_window_is_the_interval_kind():
 
 
 def test_one_function_decides_toml_or_yaml():
-    from vivjax.io.schema import config_format
+    from vivjax._io.schema import config_format
 
     assert config_format("a/model.toml") == "toml"
     assert config_format("model.YML") == "yaml" and config_format("m.yaml") == "yaml"

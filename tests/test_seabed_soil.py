@@ -10,9 +10,9 @@ import optimistix as optx
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.io.config import ConfigError, parse_config
-from vivjax.physics.seabed import acting_resistance, penetration, seabed_forces, soil_rates
-from vivjax.solvers.simulate import initial_state, solve_dynamics
+from vivjax._io.config import ConfigError, parse_config
+from vivjax._physics.seabed import acting_resistance, penetration, seabed_forces, soil_rates
+from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 from support import model_from, statics_from
 
@@ -575,7 +575,7 @@ def test_interrupted_soil_run_resumes_to_the_same_file(tmp_path):
     import h5py
 
     from vivjax import pipeline
-    from vivjax.io.config import parse_config
+    from vivjax._io.config import parse_config
 
     text = f"""
 [environment]

@@ -7,8 +7,8 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax._io.config import default_config_path
 from vivjax.cli import main
-from vivjax.io.config import default_config_path
 
 from support import seabed_catenary, statics_from
 

@@ -6,8 +6,8 @@ import diffrax
 import numpy as np
 import pytest
 
-from vivjax.solvers.imex import IMEXNewmark
-from vivjax.solvers.simulate import (
+from vivjax._solvers.imex import IMEXNewmark
+from vivjax._solvers.simulate import (
     CONSTANT_STEP_SOLVERS,
     SOLVERS,
     initial_state,
@@ -16,7 +16,7 @@ from vivjax.solvers.simulate import (
     simulate,
     solver_name,
 )
-from vivjax.solvers.verlet import VelocityVerlet
+from vivjax._solvers.verlet import VelocityVerlet
 
 from cases import forced_riser
 from support import model_from, straight

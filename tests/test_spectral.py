@@ -1,5 +1,5 @@
 """Differentiable spectral fatigue against scipy's Welch PSD and rainflow + Miner
-(vivjax.post.spectral)."""
+(vivjax.post._spectral)."""
 
 import math
 

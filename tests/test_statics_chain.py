@@ -5,7 +5,7 @@ against Irvine's elastic catenary with a grounded, frictionless part
 import numpy as np
 import pytest
 
-from vivjax.solvers.statics import solve_statics
+from vivjax._solvers.statics import solve_statics
 
 from cases import (
     CHAIN_DEPTH,

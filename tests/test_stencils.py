@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.stencils import differences, midpoints, node_differences, to_nodes
+from vivjax._physics.stencils import differences, midpoints, node_differences, to_nodes
 
 
 def _zero_row(y):

@@ -1,4 +1,4 @@
-"""Stresses around the pipe section and the joint curvature helper (vivjax.post.stresses)."""
+"""Stresses around the pipe section and the joint curvature helper (vivjax.post._stresses)."""
 
 import jax
 import jax.numpy as jnp
@@ -169,8 +169,8 @@ def test_vertical_joint_falls_back_to_x():
 
 
 def test_matches_the_model_curvature_binormal():
-    """The helper agrees with vivjax.physics.structure on the joints of a pinned beam."""
-    from vivjax.physics.structure import curvature_binormal, joint_length, joint_stiffness
+    """The helper agrees with vivjax._physics.structure on the joints of a pinned beam."""
+    from vivjax._physics.structure import curvature_binormal, joint_length, joint_stiffness
 
     from cases import tensioned_beam
     from support import model_from

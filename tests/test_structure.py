@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.structure import cross, damping_forces, strain_energy, structural_forces
+from vivjax._physics.structure import cross, damping_forces, strain_energy, structural_forces
 
 from cases import AIR
 from support import model_from

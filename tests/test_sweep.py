@@ -20,17 +20,17 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.io.build import build_model, initial_positions
-from vivjax.io.config import ConfigError
-from vivjax.io.results_file import ResumeError
-from vivjax.solvers.simulate import initial_state, simulate, solve_dynamics
-from vivjax.solvers.statics import solve_statics
+from vivjax._io.build import build_model, initial_positions
+from vivjax._io.config import ConfigError
+from vivjax._io.results_file import ResumeError
+from vivjax._solvers.simulate import initial_state, simulate, solve_dynamics
+from vivjax._solvers.statics import solve_statics
 from vivjax.sweep import command
-from vivjax.sweep.config import RESPONSES, parse_sweep, sweep_markdown
-from vivjax.sweep.distributed import chunk_task
-from vivjax.sweep.plots import plot_sweep
-from vivjax.sweep.responses import case_responses
-from vivjax.sweep.run import SweepInterrupted, make_plan, run_sweep
+from vivjax.sweep._config import RESPONSES, parse_sweep, sweep_markdown
+from vivjax.sweep._distributed import chunk_task
+from vivjax.sweep._plots import plot_sweep
+from vivjax.sweep._responses import case_responses
+from vivjax.sweep._run import SweepInterrupted, make_plan, run_sweep
 
 BASE = """
 [environment]
@@ -295,8 +295,8 @@ def test_sharded_over_four_host_devices_equals_unsharded(main, tmp_path):
         import jax
         jax.config.update("jax_enable_x64", True)
         assert len(jax.devices()) == 4, jax.devices()
-        from vivjax.sweep.config import load_sweep
-        from vivjax.sweep.run import chunk_size, run_sweep
+        from vivjax.sweep._config import load_sweep
+        from vivjax.sweep._run import chunk_size, run_sweep
         sweep = load_sweep({str(folder / "sweep.toml")!r})
         assert chunk_size(sweep) == 4
         run_sweep(sweep, {str(tmp_path / "sharded.sweep.h5")!r}, progress=False, modes=False)
@@ -472,7 +472,7 @@ def test_command_lines(tmp_path, capsys, monkeypatch):
         "vivjax: config error: sweep.parameters.0.key = 'riser.lenght': unknown "
         "model-config key (did you mean 'riser.length'?)"
     ]
-    monkeypatch.setattr("vivjax.sweep.distributed.dask_available", lambda: False)
+    monkeypatch.setattr("vivjax.sweep._distributed.dask_available", lambda: False)
     args.workers = 2
     assert command.sweep_from_args(args) == 2
     assert capsys.readouterr().err.strip() == (

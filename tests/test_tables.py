@@ -1,4 +1,5 @@
-"""Tests of the hydrodynamic coefficient tables (vivjax.physics.coefficients, vivjax.io.tables)."""
+"""Tests of the hydrodynamic coefficient tables (vivjax._physics.coefficients,
+vivjax._io.tables)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Tensor-product PCHIP of 2-D and 3-D coefficient tables (vivjax.physics.interpolation):
+"""Tensor-product PCHIP of 2-D and 3-D coefficient tables (vivjax._physics.interpolation):
 exact at nodes, C1 across grid lines along every axis, shape-preserving along every axis,
 gradients in values and query against central differences, clear errors."""
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vivjax.calibration import build_problem, commands, load_calibration_config
-from vivjax.calibration.covariance import _entry_names, gauss_newton_uncertainty, per_key
+from vivjax.calibration._covariance import _entry_names, gauss_newton_uncertainty, per_key
 
 N = 12
 SIGMA = 0.05

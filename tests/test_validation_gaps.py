@@ -11,16 +11,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vivjax.calibration.config import SCHEMA as CALIBRATION_SCHEMA
-from vivjax.calibration.synth import INLINE_TABLE_SCHEMA
-from vivjax.calibration.synth import SCHEMA as SYNTH_SCHEMA
+from vivjax._io.config import MAX_STRETCH_STRAIN, SCHEMA, config_warnings, parse_config
+from vivjax._io.record_csv import record_from_csv
+from vivjax._io.records import RecordError
+from vivjax._io.schema import ANY_TABLE, MAX_INT, REQUIRED, ConfigError, Key, MapOf, OneOf, validate
+from vivjax.calibration._config import SCHEMA as CALIBRATION_SCHEMA
+from vivjax.calibration._synth import INLINE_TABLE_SCHEMA
+from vivjax.calibration._synth import SCHEMA as SYNTH_SCHEMA
 from vivjax.cli import main
-from vivjax.io.config import MAX_STRETCH_STRAIN, SCHEMA, config_warnings, parse_config
-from vivjax.io.record_csv import record_from_csv
-from vivjax.io.records import RecordError
-from vivjax.io.schema import ANY_TABLE, MAX_INT, REQUIRED, ConfigError, Key, MapOf, OneOf, validate
-from vivjax.post.fatigue_config import FATIGUE_SCHEMA
-from vivjax.sweep.config import SWEEP_SCHEMA
+from vivjax.post._fatigue_config import FATIGUE_SCHEMA
+from vivjax.sweep._config import SWEEP_SCHEMA
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_records import rigid_record, write_csv_layout  # noqa: E402
@@ -219,10 +219,10 @@ def _problems(parse, *args, **kwargs) -> list[str]:
 def test_each_config_engine_refuses_huge_integers_and_non_finite_numbers(tmp_path):
     """Through the parse function of each config (model, sweep, fatigue, calibration,
     synth): the key named, one line."""
-    from vivjax.calibration.config import parse_calibration_config
-    from vivjax.calibration.synth import validate_synth_table
-    from vivjax.post.fatigue_config import parse_fatigue_config
-    from vivjax.sweep.config import parse_sweep
+    from vivjax.calibration._config import parse_calibration_config
+    from vivjax.calibration._synth import validate_synth_table
+    from vivjax.post._fatigue_config import parse_fatigue_config
+    from vivjax.sweep._config import parse_sweep
 
     (line,) = _problems(parse_config, MODEL + "[simulation]\nmax_steps = 1000000000000\n")
     assert line == "simulation.max_steps = 1000000000000: must be <= 2147483647"

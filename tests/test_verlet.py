@@ -8,11 +8,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.dynamics import mechanical_energy
-from vivjax.physics.structure import strain_energy
-from vivjax.solvers.simulate import initial_state, simulate, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.solvers.verlet import (
+from vivjax._physics.dynamics import mechanical_energy
+from vivjax._physics.structure import strain_energy
+from vivjax._solvers.simulate import initial_state, simulate, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax._solvers.verlet import (
     damping_rate_bound,
     highest_frequency_bound,
     stable_step_limit,

@@ -8,9 +8,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.irregular_waves import make_irregular_waves
-from vivjax.physics.vessel import DOFS, VesselMotion, VesselRAOs, load_raos
-from vivjax.physics.waves import AiryWaves, wavenumber
+from vivjax._physics.irregular_waves import make_irregular_waves
+from vivjax._physics.vessel import DOFS, VesselMotion, VesselRAOs, load_raos
+from vivjax._physics.waves import AiryWaves, wavenumber
 
 DEPTH, G = 200.0, 9.81
 
@@ -73,7 +73,7 @@ def test_heave_rao_gives_amplitude_and_phase_lead():
 
 
 def test_a_stokes_wave_moves_the_vessel_by_its_first_order_component():
-    from vivjax.physics.waves import Stokes2Waves
+    from vivjax._physics.waves import Stokes2Waves
 
     kw = dict(
         raos=random_raos(5),
@@ -373,10 +373,10 @@ VESSEL = 'raos = "v.csv", heading_deg = 30.0, hang_off = [10.0, 0.0, -9.8], ramp
 
 
 def test_riser_on_a_vessel_runs_and_its_top_follows_the_motion(tmp_path):
-    from vivjax.io.build import build_model, initial_positions, input_files
-    from vivjax.io.config import parse_config
-    from vivjax.physics.dynamics import apply_constraints
-    from vivjax.solvers.simulate import initial_state, simulate
+    from vivjax._io.build import build_model, initial_positions, input_files
+    from vivjax._io.config import parse_config
+    from vivjax._physics.dynamics import apply_constraints
+    from vivjax._solvers.simulate import initial_state, simulate
 
     (tmp_path / "v.csv").write_text(rao_csv(GRID))
     cfg = parse_config(vessel_riser(VESSEL), base_dir=tmp_path)
@@ -423,8 +423,8 @@ def test_riser_on_a_vessel_runs_and_its_top_follows_the_motion(tmp_path):
     ],
 )
 def test_vessel_config_errors_are_one_line(tmp_path, motion, waves, message):
-    from vivjax.io.build import build_model
-    from vivjax.io.config import ConfigError, parse_config
+    from vivjax._io.build import build_model
+    from vivjax._io.config import ConfigError, parse_config
 
     (tmp_path / "v.csv").write_text(rao_csv(GRID))
     text = vessel_riser(motion) if waves is None else vessel_riser(motion, waves)
@@ -450,7 +450,7 @@ def test_the_example_table_of_the_docs_loads(tmp_path):
 
 
 def test_vessel_motion_at_the_bottom_end_is_refused():
-    from vivjax.io.config import ConfigError, parse_config
+    from vivjax._io.config import ConfigError, parse_config
 
     text = vessel_riser(VESSEL).replace(
         "[riser.top]", '[riser.bottom.motion]\nraos = "v.csv"\n[riser.top]'

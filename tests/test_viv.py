@@ -18,15 +18,15 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+from vivjax._io.config import parse_config
+from vivjax._physics.current import DepthProfileCurrent, NoCurrent
+from vivjax._pipeline import run_statics
 from vivjax.cli import main
-from vivjax.io.config import parse_config
-from vivjax.physics.current import DepthProfileCurrent, NoCurrent
-from vivjax.pipeline import run_statics
-from vivjax.post.fatigue import sn_curve
-from vivjax.post.fatigue_config import parse_fatigue_config
-from vivjax.viv.damage import rayleigh_damage_rate
-from vivjax.viv.predict import predict_viv
-from vivjax.viv.response import log10_critical_life, time_fractions
+from vivjax.post._fatigue import sn_curve
+from vivjax.post._fatigue_config import parse_fatigue_config
+from vivjax.viv._damage import rayleigh_damage_rate
+from vivjax.viv._predict import predict_viv
+from vivjax.viv._response import log10_critical_life, time_fractions
 
 L, D, U, MS, RHO, CA, NU, ZETA = 20.0, 0.1, 1.0, 20.0, 1025.0, 1.0, 1.0e-6, 0.005
 M_TOTAL = MS + CA * RHO * math.pi * D**2 / 4
@@ -243,9 +243,9 @@ def test_added_mass_table_at_the_response_amplitude(string):
     slopes, Ca = 1 + 3 a^2 - 2 a^3) goes through the Ca-frequency iteration: at the
     predicted amplitude, omega^2 = K / M with K = (2 pi f_1)^2 m_total L / 2 and
     M = int (m + Ca(A sin / D) rho A_o) sin^2 ds (quad on the continuous string)."""
-    from vivjax.physics.builtin_tables import excitation_table
-    from vivjax.physics.coefficients import CoefficientTable
-    from vivjax.physics.lift import ResponseLift
+    from vivjax._physics.builtin_tables import excitation_table
+    from vivjax._physics.coefficients import CoefficientTable
+    from vivjax._physics.lift import ResponseLift
 
     out, fatigue, _ = string
     table = CoefficientTable(

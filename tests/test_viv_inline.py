@@ -17,12 +17,12 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 from test_viv import CONFIG, F1, FATIGUE, L0, M_TOTAL, RHO, ZETA, D, L
 
-from vivjax.io.config import parse_config
-from vivjax.physics.builtin_tables import excitation_table
-from vivjax.physics.current import DepthProfileCurrent
-from vivjax.pipeline import run_statics
-from vivjax.post.fatigue_config import parse_fatigue_config
-from vivjax.viv.predict import predict_viv
+from vivjax._io.config import parse_config
+from vivjax._physics.builtin_tables import excitation_table
+from vivjax._physics.current import DepthProfileCurrent
+from vivjax._pipeline import run_statics
+from vivjax.post._fatigue_config import parse_fatigue_config
+from vivjax.viv._predict import predict_viv
 
 U_IL = F1 * D / 0.4
 

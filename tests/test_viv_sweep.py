@@ -14,13 +14,13 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import parse_config
+from vivjax._physics.current import DepthProfileCurrent
+from vivjax._pipeline import run_statics
 from vivjax.cli import main
-from vivjax.io.config import parse_config
-from vivjax.physics.current import DepthProfileCurrent
-from vivjax.pipeline import run_statics
-from vivjax.post.fatigue_config import parse_fatigue_config
-from vivjax.viv.predict import predict_viv
-from vivjax.viv.profiles import ScaledCurrent, predict_viv_profiles
+from vivjax.post._fatigue_config import parse_fatigue_config
+from vivjax.viv._predict import predict_viv
+from vivjax.viv._profiles import ScaledCurrent, predict_viv_profiles
 
 L, D, U, MS, RHO, CA = 20.0, 0.1, 1.0, 20.0, 1025.0, 1.0
 M_TOTAL = MS + CA * RHO * math.pi * D**2 / 4

@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.solvers.modes import with_lift_modes, with_structural_damping
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.viv.predict import predict_viv
+from vivjax._solvers.modes import with_lift_modes, with_structural_damping
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax.viv._predict import predict_viv
 
 from support import model_from, straight
 

@@ -14,12 +14,12 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.physics.lift import lift_corrector, lift_predictor
-from vivjax.solvers.fixed_step import integrate_fixed_step
-from vivjax.solvers.imex import default_time_step
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.solvers.verlet import stable_time_step
+from vivjax._physics.lift import lift_corrector, lift_predictor
+from vivjax._solvers.fixed_step import integrate_fixed_step
+from vivjax._solvers.imex import default_time_step
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax._solvers.verlet import stable_time_step
 
 from cases import WAKE, forced_riser
 from support import model_from, straight

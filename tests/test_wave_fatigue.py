@@ -8,9 +8,9 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax._io.scatter import read_scatter
+from vivjax._io.schema import ConfigError
 from vivjax.cli import main
-from vivjax.io.scatter import read_scatter
-from vivjax.io.schema import ConfigError
 
 from cases import tensioned_beam
 
@@ -169,7 +169,7 @@ def test_good_scatter_reads(tmp_path):
 
 
 def test_sweep_scatter_cells_are_a_case_list(tmp_path):
-    from vivjax.sweep.config import load_sweep
+    from vivjax.sweep._config import load_sweep
 
     (tmp_path / "beam.toml").write_text(beam_in_waves())
     (tmp_path / "scatter.csv").write_text(SCATTER)
@@ -185,7 +185,7 @@ def test_sweep_scatter_cells_are_a_case_list(tmp_path):
 
 
 def test_fatigue_scatter_config_errors_are_one_line(tmp_path):
-    from vivjax.post.fatigue_config import load_fatigue_config
+    from vivjax.post._fatigue_config import load_fatigue_config
 
     (tmp_path / "scatter.csv").write_text(SCATTER)
     (tmp_path / "cases").mkdir()

@@ -1,4 +1,4 @@
-"""Tests of vivjax.physics.waves: dispersion, Airy and Stokes second-order kinematics."""
+"""Tests of vivjax._physics.waves: dispersion, Airy and Stokes second-order kinematics."""
 
 import math
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from vivjax.physics.waves import (
+from vivjax._physics.waves import (
     AbstractWaves,
     AiryWaves,
     NoWaves,

@@ -11,11 +11,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq, fsolve
 
-from vivjax.io.config import ConfigError, parse_config
-from vivjax.physics.coefficients import ConstantCoefficient, ZonedCoefficient
-from vivjax.physics.dynamics import accelerations, external_loads
-from vivjax.physics.hydrodynamics import lift_forces, morison_forces, segment_flow
-from vivjax.solvers.modes import solve_modes
+from vivjax._io.config import ConfigError, parse_config
+from vivjax._physics.coefficients import ConstantCoefficient, ZonedCoefficient
+from vivjax._physics.dynamics import accelerations, external_loads
+from vivjax._physics.hydrodynamics import lift_forces, morison_forces, segment_flow
+from vivjax._solvers.modes import solve_modes
 
 from support import model_from, statics_from, straight
 
@@ -475,8 +475,8 @@ def test_zone_coefficient_file_error_names_the_zone():
 
 
 def test_a_sweep_over_zone_values_batches(tmp_path):
-    from vivjax.sweep.config import parse_sweep
-    from vivjax.sweep.run import make_plan
+    from vivjax.sweep._config import parse_sweep
+    from vivjax.sweep._run import make_plan
 
     (tmp_path / "base.toml").write_text(straked("strouhal", STRAKE_ZONE))
     text = """

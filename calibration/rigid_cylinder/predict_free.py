@@ -3,7 +3,7 @@ fitted tables, against the one from the truth tables.
 
     python calibration/rigid_cylinder/predict_free.py [--fitted FILE] [--step 0.25] [--out DIR]
 
-The spring-mounted cylinder of :func:`vivjax.calibration.prediction.free_response_curve`
+The spring-mounted cylinder of :func:`vivjax.calibration._prediction.free_response_curve`
 (D = 0.325 m as in the forced campaign, m* = 2.5, zeta = 0.005, f_n = 0.5 Hz in still
 water at Ca = 1, CD = 1.2, CL = 0.3, St = 0.2 as the campaign knew them) is run from rest
 at each reduced velocity U_r = 3 to 12 three times:
@@ -33,10 +33,10 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration.prediction import free_response_curve, lock_in_range  # noqa: E402
-from vivjax.io.tables import load_table, save_tables  # noqa: E402
-from vivjax.physics.builtin_tables import excitation_table  # noqa: E402
-from vivjax.physics.coefficients import CoefficientTable  # noqa: E402
+from vivjax._io.tables import load_table, save_tables  # noqa: E402
+from vivjax._physics.builtin_tables import excitation_table  # noqa: E402
+from vivjax._physics.coefficients import CoefficientTable  # noqa: E402
+from vivjax.calibration._prediction import free_response_curve, lock_in_range  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 REFERENCE_FIT = HERE / "reference_fit_forced_response.h5"

@@ -48,8 +48,8 @@ def synth_rough(resynth: bool) -> None:
     """The truth table and the three fixed-cylinder records of case ``fixed_rough``."""
     import make_truth_tables
 
-    from vivjax.calibration.synth import load_synth_config, synthesize_record
-    from vivjax.io.records import write_record
+    from vivjax._io.records import write_record
+    from vivjax.calibration._synth import load_synth_config, synthesize_record
 
     if resynth or not (HERE / "truth_cd_rough.h5").exists():
         make_truth_tables.write_rough()

@@ -4,7 +4,7 @@
         [--methods levenberg_marquardt,adam] [--four] [--out FILE]
 
 The campaign is synthetic, made in a temporary folder with the ``vivjax synth`` machinery
-(:func:`vivjax.calibration.synth.synthesize_record`): ``--runs`` forced cross-flow runs of
+(:func:`vivjax.calibration._synth.synthesize_record`): ``--runs`` forced cross-flow runs of
 the rigid cylinder of ``calibration/rigid_cylinder/synth_forced.toml`` (D = 0.325 m,
 L = 6.3 m; CD = 1.10 and CM = 0.90 the truth, 2 % noise), tow speeds from 0.5 to 2.5 m/s
 and amplitudes from 0.05 to 0.5 m, each at the period of a Strouhal number of 0.17
@@ -13,7 +13,7 @@ constant CD and CM from the time series of the drag and lift forces, started 30 
 
 For each of ``--methods``, the same fit of ``--iterations`` iterations runs in this
 process and then on a local Dask
-cluster (:func:`vivjax.workers.dask_client`, the cluster of ``vivjax calibrate
+cluster (:func:`vivjax._workers.dask_client`, the cluster of ``vivjax calibrate
 --workers N``) of 1 and 2 worker processes (and 4 with ``--four``); each fit's iterations
 are timed from the ``stop`` callback that :func:`vivjax.calibration.fit` asks after every
 iteration. Reported per setting: the cluster's start, the first iteration (on workers:
@@ -133,14 +133,14 @@ def main() -> int:
     from vivjax.cli import start_jax
 
     jax = start_jax()
+    from vivjax._io.schema import parse_text
+    from vivjax._workers import dask_client
     from vivjax.calibration import (
         build_problem,
         parse_calibration_config,
         synthesize_record,
         write_record,
     )
-    from vivjax.io.schema import parse_text
-    from vivjax.workers import dask_client
 
     load_before = os.getloadavg()
     settings = [None, 1, 2] + ([4] if args.four else [])

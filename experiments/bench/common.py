@@ -88,7 +88,7 @@ def bench_config(**kw):
 
 
 def line_properties(data: dict) -> dict:
-    """What MoorDyn needs, computed as :mod:`vivjax.io.build` does, from a validated config's
+    """What MoorDyn needs, computed as :mod:`vivjax._io.build` does, from a validated config's
     ``data`` (defaults filled in). MoorDyn's BA (N s) is vivjax's axial damping
     coefficient zeta l0 sqrt(EA m); MoorDyn has no bending damping."""
     import numpy as np

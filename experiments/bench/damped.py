@@ -6,9 +6,9 @@ chain critically damped; MoorDyn's BA = -1), the surge of :mod:`common`, 50 segm
 ``DURATION`` simulated seconds with outputs every 0.5 s (the example's settings). For each
 of the solvers dopri5, verlet and imex, in one process, round after round:
 
-- ``library``: :func:`vivjax.solvers.simulate.simulate` from the static state in one chunk,
+- ``library``: :func:`vivjax._solvers.simulate.simulate` from the static state in one chunk,
   no post-processing or file (what the library benchmarks measure);
-- ``cli``: :func:`vivjax.pipeline.run_dynamics`, what ``vivjax run`` does after parsing the
+- ``cli``: :func:`vivjax._pipeline.run_dynamics`, what ``vivjax run`` does after parsing the
   config: statics, modal set-up, the chunked integration, post-processing, checkpoints and
   the HDF5 file; ``cli_dynamics`` is the same less the statics; with ``--marginal``, the
   solver also runs 3 x the duration, and the extra steps' cost (the difference of the two
@@ -47,9 +47,9 @@ import yaml  # noqa: E402
 from common import DAMPED_AXIAL_DAMPING_RATIO, SEED, bench_data, machine_load  # noqa: E402
 
 from vivjax import pipeline  # noqa: E402
-from vivjax.io.config import parse_config  # noqa: E402
-from vivjax.solvers.modes import with_lift_modes, with_structural_damping  # noqa: E402
-from vivjax.solvers.simulate import initial_state, simulate  # noqa: E402
+from vivjax._io.config import parse_config  # noqa: E402
+from vivjax._solvers.modes import with_lift_modes, with_structural_damping  # noqa: E402
+from vivjax._solvers.simulate import initial_state, simulate  # noqa: E402
 
 OUTPUT_INTERVAL = 0.5
 DTM = 12.5e-3

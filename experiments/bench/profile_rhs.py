@@ -1,4 +1,4 @@
-"""Where the right-hand side spends its time: each part of vivjax.physics.dynamics.rhs timed
+"""Where the right-hand side spends its time: each part of vivjax._physics.dynamics.rhs timed
 alone inside a compiled loop (inputs change every iteration so XLA cannot hoist them)."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import jax
 import jax.numpy as jnp
 from common import vivjax_model
 
-from vivjax.physics.dynamics import (
+from vivjax._physics.dynamics import (
     accelerations,
     apply_constraints,
     external_forces,
@@ -19,11 +19,11 @@ from vivjax.physics.dynamics import (
     prescribed_motion,
     rhs,
 )
-from vivjax.physics.hydrodynamics import segment_flow
-from vivjax.physics.node_mass import NodeMass
-from vivjax.physics.structure import damping_forces, elastic_forces, pressure_forces
-from vivjax.solvers.simulate import initial_state
-from vivjax.solvers.statics import solve_statics
+from vivjax._physics.hydrodynamics import segment_flow
+from vivjax._physics.node_mass import NodeMass
+from vivjax._physics.structure import damping_forces, elastic_forces, pressure_forces
+from vivjax._solvers.simulate import initial_state
+from vivjax._solvers.statics import solve_statics
 
 
 def _timed(fn, model, r, v, evals=1000, repeats=3):

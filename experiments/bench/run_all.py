@@ -203,7 +203,7 @@ def main(argv=None) -> dict:
         res["gradient_diffrax"] = timing.gradient(50, 5.0, loop="diffrax", fd=False)
         # each step under jax.checkpoint (O(steps) memory), and the floor of reverse mode
         res["gradient_step_checkpoint"] = timing.gradient(50, 5.0, checkpoint="step", fd=False)
-        # the reverse pass that linearises blocks of steps together (vivjax.solvers.fixed_step)
+        # the reverse pass that linearises blocks of steps together (vivjax._solvers.fixed_step)
         res["gradient_batched"] = timing.gradient(50, 5.0, checkpoint="batched", fd=False)
         res["gradient_floor"] = [timing.gradient_floor(n) for n in (50, 100)]
     if "memory" in run:

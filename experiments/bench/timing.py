@@ -3,7 +3,7 @@
 Every number is the best of ``repeats`` runs after compilation, timed to the result
 (``jax.block_until_ready``). vivjax: velocity Verlet at its default constant step
 (``solver="verlet"``, 0.9 of the stability limit, rounded to fit the output interval) or
-IMEX, both through the lean loop ``vivjax.solvers.fixed_step`` that ``simulate`` uses
+IMEX, both through the lean loop ``vivjax._solvers.fixed_step`` that ``simulate`` uses
 (``loop="diffrax"`` for diffrax's loop instead), or Dopri5 with the PID controller;
 MoorDyn with its own RK4 at dtM = l0 sqrt(m / EA) (12.9 ms at 50 segments, about 0.7 of its
 RK4 stability limit; RK2 is unstable at any step on this undamped line), one ``Step`` call
@@ -25,17 +25,17 @@ import yaml
 from common import SEED, bench_data, vivjax_model
 from moordyn_case import MoorDynCase
 
-from vivjax.io.build import build_model, initial_positions
-from vivjax.io.config import parse_config
-from vivjax.physics.builtin_tables import builtin_table, builtin_table_names
-from vivjax.physics.coefficients import CoefficientTable
-from vivjax.physics.dynamics import rhs
-from vivjax.post.quantities import dynamic_results
-from vivjax.solvers.fixed_step import integrate_fixed_step
-from vivjax.solvers.imex import default_time_step as imex_time_step
-from vivjax.solvers.simulate import initial_state, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.solvers.verlet import stable_time_step
+from vivjax._io.build import build_model, initial_positions
+from vivjax._io.config import parse_config
+from vivjax._physics.builtin_tables import builtin_table, builtin_table_names
+from vivjax._physics.coefficients import CoefficientTable
+from vivjax._physics.dynamics import rhs
+from vivjax._solvers.fixed_step import integrate_fixed_step
+from vivjax._solvers.imex import default_time_step as imex_time_step
+from vivjax._solvers.simulate import initial_state, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax._solvers.verlet import stable_time_step
+from vivjax.post._quantities import dynamic_results
 
 
 def _best(fn, repeats):
@@ -62,7 +62,7 @@ EVALS_PER_STEP = {"verlet": 1, "imex": 1, "dopri5": 6, "tsit5": 6, "bosh3": 3, "
 
 
 def fixed_step(model, y0, solver, output_interval):
-    """The constant step :func:`vivjax.solvers.simulate.simulate` takes for ``solver`` ("verlet" or
+    """The constant step :func:`vivjax._solvers.simulate.simulate` takes for ``solver`` ("verlet" or
     "imex"): its default, rounded down to a whole number of steps per output. Returns
     (step, steps per output)."""
     dt = float(
@@ -84,8 +84,8 @@ def make_forward(
 ):
     """A jitted forward run returning saved states, steps and rejected steps.
 
-    ``verlet`` and ``imex`` run as :func:`vivjax.solvers.simulate.simulate` runs them: the
-    lean constant-step loop (:func:`vivjax.solvers.fixed_step.integrate_fixed_step`) at the
+    ``verlet`` and ``imex`` run as :func:`vivjax._solvers.simulate.simulate` runs them: the
+    lean constant-step loop (:func:`vivjax._solvers.fixed_step.integrate_fixed_step`) at the
     default step rounded to the outputs (``dt0`` overrides it; the step is an argument of
     the compiled function). ``loop="diffrax"`` runs them through ``diffrax.diffeqsolve``
     instead, for contrast; the other solvers always go through diffrax."""
@@ -396,14 +396,14 @@ def gradient(
     runs per entry). Memory: XLA's buffer assignment of the compiled functions
     (``memory_analysis``: temporaries + arguments + outputs).
 
-    ``loop="fixed"`` integrates as :func:`vivjax.solvers.simulate.simulate` does (the lean loop at
+    ``loop="fixed"`` integrates as :func:`vivjax._solvers.simulate.simulate` does (the lean loop at
     the default step rounded to the 0.1 s outputs, checkpointed per output);
     ``loop="diffrax"`` through ``diffeqsolve`` with ``RecursiveCheckpointAdjoint``, at the
     unrounded default step: with step ends on the save times its reverse gradient is wrong
     under the default checkpoints (diffrax 0.7.2, also with its own Heun;
     docs/benchmarks.md). ``checkpoint`` is the fixed-step loop's reverse-mode policy
     (``"output"``, ``"step"`` or ``"batched"``,
-    :func:`vivjax.solvers.fixed_step.integrate_fixed_step`);
+    :func:`vivjax._solvers.fixed_step.integrate_fixed_step`);
     ``loss_remat`` evaluates the loss's forces one output at a time under
     ``jax.checkpoint`` (:func:`_top_tension`). ``paired_rounds`` > 0 then times forward
     and gradient in alternation that many rounds more and reports each round's gradient
@@ -527,7 +527,7 @@ def step_loops(n_segments, solver="verlet", repeats=1000):
     the backward pass, w.r.t. the carry and the CD, CL and CM tables) chained the same way
     (no dispatch, no stored residuals). Returns them with the tables' values ``p0`` and
     the carry ``c0`` (state and first-same-as-last rates) of the benchmark riser."""
-    from vivjax.solvers.fixed_step import FIXED_STEP_SOLVERS, rhs_term
+    from vivjax._solvers.fixed_step import FIXED_STEP_SOLVERS, rhs_term
 
     model, y0 = table_model(n_segments)
     dt, _ = fixed_step(model, y0, solver, 0.1)

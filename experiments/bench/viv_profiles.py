@@ -5,7 +5,7 @@ The example riser (``src/vivjax/examples/scr_3000m.toml``: 50 segments, linear c
 fatigue config of ``experiments/scr_3000m/fatigue.toml``, zeta = 0.005, dominant-mode
 rule. Once: statics and the wet modes (every mode, ``solve_modes`` with 3 (N + 1)), timed
 apart. Then for P = 1, 16, 256 profiles, factors on the config's current evenly spaced from
-0.25 to 1.25 with equal probabilities, ``vivjax.viv.profiles.predict_viv_profiles`` with
+0.25 to 1.25 with equal probabilities, ``vivjax.viv._profiles.predict_viv_profiles`` with
 the modes given (the union of candidates, the stress per unit amplitude of every
 candidate, the vmapped response of the profiles in chunks of 64, the long-term damage):
 

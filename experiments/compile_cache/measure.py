@@ -26,7 +26,7 @@ jax.config.update("jax_compilation_cache_dir", sys.argv[1])
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 import diffrax, jax.numpy as jnp
 from vivjax import build_model, initial_positions, initial_state, load_config, solve_statics
-from vivjax.physics.dynamics import rhs  # internal: the raw diffrax solve is what is cached
+from vivjax._physics.dynamics import rhs  # internal: the raw diffrax solve is what is cached
 t = time.perf_counter()
 cfg = load_config(sys.argv[2])
 model, st = build_model(cfg)

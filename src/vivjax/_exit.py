@@ -1,9 +1,9 @@
 """The one mapping of errors to exit statuses and ``vivjax:`` lines on stderr.
 
 :func:`exit_status` runs a command and turns what it raises into a status: 2 for bad input
-(:class:`vivjax.errors.UserError`), 1 for a computation that failed
-(:class:`vivjax.errors.RunError`), 130 for a job stopped on request
-(:class:`vivjax.interrupts.Interrupted`), each printed as one line per problem without a
+(:class:`vivjax._errors.UserError`), 1 for a computation that failed
+(:class:`vivjax._errors.RunError`), 130 for a job stopped on request
+(:class:`vivjax._interrupts.Interrupted`), each printed as one line per problem without a
 traceback. With ``process=True`` (the ``vivjax`` command, :func:`vivjax.cli.main`) it also
 maps what ends a process: Ctrl-C (130), other I/O errors and a full disk (1), memory (1)
 and any other exception (1, "internal error"). ``debug=True`` (``--debug``) raises instead
@@ -11,7 +11,7 @@ of mapping. The script entry points (``calibrate_main``, ``synth_main``, ``sweep
 ``import_main``, ``check_main``) map with the same function, ``process=False``: Ctrl-C and a
 fault of vivjax itself reach the script as exceptions.
 
-Imports only :mod:`vivjax.errors` and :mod:`vivjax.interrupts`.
+Imports only :mod:`vivjax._errors` and :mod:`vivjax._interrupts`.
 """
 
 from __future__ import annotations
@@ -21,8 +21,8 @@ import os
 import sys
 from collections.abc import Callable
 
-from vivjax.errors import RunError, UserError
-from vivjax.interrupts import Interrupted
+from vivjax._errors import RunError, UserError
+from vivjax._interrupts import Interrupted
 
 #: exit statuses
 OK, FAILED, BAD_INPUT, STOPPED = 0, 1, 2, 130

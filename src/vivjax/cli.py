@@ -7,13 +7,13 @@ and ``vivjax --version`` answer at once; each handler imports the library when i
 :func:`main` turns on float64 (the library itself does not) and JAX's persistent
 compilation cache, runs the handler, and is the one place where errors become exit
 statuses (:func:`vivjax._exit.exit_status`), each a line on stderr without a traceback
-(``--debug`` shows it): 2 for bad input (:class:`vivjax.errors.UserError`: configs, files,
-options, outputs), 1 for a run that failed (:class:`vivjax.errors.RunError`, I/O errors),
-130 for a job stopped on request (:class:`vivjax.interrupts.Interrupted`, with the command
+(``--debug`` shows it): 2 for bad input (:class:`vivjax._errors.UserError`: configs, files,
+options, outputs), 1 for a run that failed (:class:`vivjax._errors.RunError`, I/O errors),
+130 for a job stopped on request (:class:`vivjax._interrupts.Interrupted`, with the command
 that continues it) or after Ctrl-C or SIGTERM (SIGTERM is turned into the same
 ``KeyboardInterrupt`` as Ctrl-C, so a job stopped by a batch system ends with its message
 too; the long jobs stop cleanly at their next safe point,
-:class:`vivjax.interrupts.StopRequest`).
+:class:`vivjax._interrupts.StopRequest`).
 """
 
 from __future__ import annotations

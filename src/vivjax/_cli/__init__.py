@@ -2,12 +2,12 @@
 
 Each module ``vivjax._cli.<verb>`` holds the verb's ``HELP`` line, its arguments
 (``add_arguments(parser)``) and its handler ``<verb>_from_args(args)``, which calls the
-library and raises what the library raises: :class:`vivjax.errors.UserError` for bad
-input, :class:`vivjax.errors.RunError` for a failed computation,
-:class:`vivjax.interrupts.Interrupted` for a job stopped on request. No handler maps an
+library and raises what the library raises: :class:`vivjax._errors.UserError` for bad
+input, :class:`vivjax._errors.RunError` for a failed computation,
+:class:`vivjax._interrupts.Interrupted` for a job stopped on request. No handler maps an
 error to an exit status: :func:`vivjax.cli.main` does, in one place
 (:func:`vivjax._exit.exit_status`), with the ``--debug`` switch. Every output goes through
-:func:`vivjax.io.files.claim_output`.
+:func:`vivjax._io.files.claim_output`.
 
 The modules import nothing heavy at module level, so the whole parser is built without
 JAX (``vivjax --help`` answers at once); each handler imports the library when it runs.

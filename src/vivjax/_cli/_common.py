@@ -13,7 +13,7 @@ DEFAULT_SUFFIX = {"run": ".h5", "statics": ".statics.h5", "modes": ".modes.h5", 
 def load_model_config(args):
     """(path, config) of ``args.config`` (the built-in example when it is not given); the
     config's warnings printed as ``vivjax: warning: ...`` lines."""
-    from vivjax.io.config import config_warnings, default_config_path, load_config
+    from vivjax._io.config import config_warnings, default_config_path, load_config
 
     path = args.config if getattr(args, "config", None) else str(default_config_path())
     config = load_config(path)
@@ -29,11 +29,11 @@ def default_output(config_path: str | None, verb: str) -> Path:
 
 
 def claim_model_output(args, config, verb: str, extra_inputs=()):
-    """:func:`vivjax.io.files.claim_output` of the verb's output (``args.output`` or
+    """:func:`vivjax._io.files.claim_output` of the verb's output (``args.output`` or
     :func:`default_output`), the config, the files it names and ``extra_inputs`` being the
     inputs."""
-    from vivjax.io.build import input_files
-    from vivjax.io.files import claim_output
+    from vivjax._io.build import input_files
+    from vivjax._io.files import claim_output
 
     out = Path(args.output) if args.output else default_output(args.config, verb)
     return claim_output(out, [config.source, *input_files(config), *extra_inputs])

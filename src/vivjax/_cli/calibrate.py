@@ -1,7 +1,7 @@
 """``vivjax calibrate CONFIG -o FIT.h5 [--checkpoint C] [--resume] [--plots F]
 [--iterations N] [--no-covariance] [--no-progress] [--workers N | --scheduler ADDR]``: fit
-coefficient tables to towing-tank records (:func:`vivjax.calibration.commands.calibrate_command`;
-the output is claimed with :func:`vivjax.io.files.claim_output`, never a record or table it
+coefficient tables to towing-tank records (:func:`vivjax.calibration._commands.calibrate_command`;
+the output is claimed with :func:`vivjax._io.files.claim_output`, never a record or table it
 reads, and the checkpoint is checked the same way)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ HELP = "fit coefficient tables to towing-tank records (calibration config)"
 
 
 def add_arguments(parser) -> None:
-    from vivjax.workers import add_worker_arguments
+    from vivjax._workers import add_worker_arguments
 
     parser.add_argument("config", help="calibration config (TOML or YAML)")
     parser.add_argument("-o", "--output", required=True, help="fitted tables (HDF5) to write")
@@ -34,7 +34,7 @@ def add_arguments(parser) -> None:
 
 
 def calibrate_from_args(args) -> int:
-    from vivjax.calibration.commands import calibrate_command
+    from vivjax.calibration._commands import calibrate_command
 
     return calibrate_command(
         args.config,

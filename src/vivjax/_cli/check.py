@@ -12,7 +12,7 @@ def add_arguments(parser) -> None:
 
 
 def check_from_args(args) -> int:
-    from vivjax.io.build import build_model
+    from vivjax._io.build import build_model
 
     path, config = load_model_config(args)
     model, _ = build_model(config)

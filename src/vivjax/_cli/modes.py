@@ -16,7 +16,7 @@ def add_arguments(parser) -> None:
 
 def modes_from_args(args) -> int:
     from vivjax import pipeline
-    from vivjax.io.config import ConfigError
+    from vivjax._io.config import ConfigError
 
     if args.count < 1:
         raise ConfigError(f"--count = {args.count}: must be at least 1")

@@ -1,6 +1,6 @@
 """``vivjax plot RESULT [-o FOLDER] [--at S ...]``: PNG time series and envelopes of a
-result file (:func:`vivjax.post.plots.plot_from_args`; the folder is claimed with
-:func:`vivjax.io.files.claim_output`)."""
+result file (:func:`vivjax.post._plots.plot_from_args`; the folder is claimed with
+:func:`vivjax._io.files.claim_output`)."""
 
 from __future__ import annotations
 
@@ -24,6 +24,6 @@ def add_arguments(parser) -> None:
 
 
 def plot_from_args(args) -> int:
-    from vivjax.post.plots import plot_from_args as plot
+    from vivjax.post._plots import plot_from_args as plot
 
     return plot(args)

@@ -1,6 +1,6 @@
 """``vivjax post RESULT [--fatigue F] [-o OUT.post.h5] [--no-plots]``: stresses,
-envelopes and fatigue of a result file (:func:`vivjax.post.command.post_from_args`; the
-output is claimed with :func:`vivjax.io.files.claim_output`)."""
+envelopes and fatigue of a result file (:func:`vivjax.post._command.post_from_args`; the
+output is claimed with :func:`vivjax._io.files.claim_output`)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,6 @@ def add_arguments(parser) -> None:
 
 
 def post_from_args(args) -> int:
-    from vivjax.post.command import post_from_args as post
+    from vivjax.post._command import post_from_args as post
 
     return post(args)

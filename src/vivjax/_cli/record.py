@@ -1,7 +1,7 @@
 """``vivjax record import META.toml -o RECORD.h5`` and ``vivjax record check RECORD.h5``:
-a tank's CSV files to a record (:func:`vivjax.io.record_import.import_record`, its output
-claimed with :func:`vivjax.io.files.claim_output`), and a record checked against the schema
-(:func:`vivjax.io.records.validate_record`)."""
+a tank's CSV files to a record (:func:`vivjax._io.record_import.import_record`, its output
+claimed with :func:`vivjax._io.files.claim_output`), and a record checked against the schema
+(:func:`vivjax._io.records.validate_record`)."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def add_arguments(parser) -> None:
 
 
 def record_from_args(args) -> int:
-    from vivjax.io.record_import import check_record, import_record
+    from vivjax._io.record_import import check_record, import_record
 
     if args.record_verb == "import":
         record = import_record(args.metadata, args.output, verbose=True)

@@ -2,7 +2,7 @@
 integration streamed to the result file.
 
 Ctrl-C or SIGTERM stops the run after the chunk being computed is written
-(:class:`vivjax.interrupts.Interrupted`, with the command that resumes it); a time
+(:class:`vivjax._interrupts.Interrupted`, with the command that resumes it); a time
 integration that fails keeps the outputs up to the failure, marked ``incomplete``.
 """
 
@@ -26,8 +26,8 @@ def add_arguments(parser) -> None:
 
 def run_from_args(args) -> int:
     from vivjax import pipeline
-    from vivjax.interrupts import Interrupted, StopRequest
-    from vivjax.solvers.simulate import SimulationError
+    from vivjax._interrupts import Interrupted, StopRequest
+    from vivjax._solvers.simulate import SimulationError
 
     config_path, config = load_model_config(args)
 
@@ -59,7 +59,7 @@ def run_from_args(args) -> int:
                 )
             raise
         except KeyboardInterrupt:
-            from vivjax.io.results_file import partial_folder
+            from vivjax._io.results_file import partial_folder
 
             partial = partial_folder(out_path)
             if partial.is_dir():

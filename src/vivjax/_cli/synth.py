@@ -1,6 +1,6 @@
 """``vivjax synth SYNTH.toml -o RECORD.h5 [--seed N] [--noise X]``: a synthetic record
-from known coefficient tables plus noise (:func:`vivjax.calibration.commands.synth_command`;
-the output is claimed with :func:`vivjax.io.files.claim_output`, never the config or a
+from known coefficient tables plus noise (:func:`vivjax.calibration._commands.synth_command`;
+the output is claimed with :func:`vivjax._io.files.claim_output`, never the config or a
 table it names)."""
 
 from __future__ import annotations
@@ -18,6 +18,6 @@ def add_arguments(parser) -> None:
 
 
 def synth_from_args(args) -> int:
-    from vivjax.calibration.commands import synth_command
+    from vivjax.calibration._commands import synth_command
 
     return synth_command(args.config, args.output, seed=args.seed, noise=args.noise)

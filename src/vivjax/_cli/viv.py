@@ -37,17 +37,17 @@ def _config_damping(config) -> float | None:
 def viv_from_args(args) -> int:
     """``vivjax viv CONFIG [--fatigue F] [-o OUT] [--competition C] [--damping-ratio Z]``."""
     from vivjax import pipeline
-    from vivjax.io.config import ConfigError
-    from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.post.stresses import WallChangesError
-    from vivjax.viv.command import (
+    from vivjax._io.config import ConfigError
+    from vivjax.post._fatigue_config import load_fatigue_config
+    from vivjax.post._stresses import WallChangesError
+    from vivjax.viv._command import (
         config_profiles,
         profiles_summary_lines,
         summary_lines,
         write_viv,
         write_viv_profiles,
     )
-    from vivjax.viv.predict import DEFAULT_DAMPING_RATIO, predict_viv
+    from vivjax.viv._predict import DEFAULT_DAMPING_RATIO, predict_viv
 
     _, config = load_model_config(args)
     fatigue = load_fatigue_config(args.fatigue) if args.fatigue else None
@@ -61,7 +61,7 @@ def viv_from_args(args) -> int:
     with claim_model_output(args, config, "viv", [args.fatigue]) as out:
         outcome = pipeline.run_statics(config)
         if config.data["viv"]["profiles"]:
-            from vivjax.viv.profiles import predict_viv_profiles
+            from vivjax.viv._profiles import predict_viv_profiles
 
             currents, prob, names = config_profiles(config, outcome.model)
             try:

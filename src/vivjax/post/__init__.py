@@ -1,23 +1,23 @@
 """Post-processing: result quantities, stresses around the section, fatigue, envelopes.
 
-- :mod:`~vivjax.post.quantities`: tensions, curvature, moments, stresses and reactions from
+- :mod:`~vivjax.post._quantities`: tensions, curvature, moments, stresses and reactions from
   states (what a result file holds).
-- :mod:`~vivjax.post.stresses`: axial, bending (around the circumference), hoop and radial
+- :mod:`~vivjax.post._stresses`: axial, bending (around the circumference), hoop and radial
   (Lamé), von Mises; SCF and corrosion allowance.
-- :mod:`~vivjax.post.fatigue`: rainflow counting, DNV-RP-C203 S-N curves, Miner's sum,
-  fatigue life along the riser, load cases; :mod:`~vivjax.post.spectral`: differentiable
+- :mod:`~vivjax.post._fatigue`: rainflow counting, DNV-RP-C203 S-N curves, Miner's sum,
+  fatigue life along the riser, load cases; :mod:`~vivjax.post._spectral`: differentiable
   spectral fatigue (narrow-band, Dirlik).
-- :mod:`~vivjax.post.envelopes`: min/mean/max along the riser, RMS A/D, range graphs;
-  :mod:`~vivjax.post.plots`: figures of a result file.
-- :mod:`~vivjax.post.command` and :mod:`~vivjax.post.fatigue_config`: ``vivjax post``,
-  from the load cases (:mod:`~vivjax.post.load_cases`: a result file's window and its
-  rebuilt model) through the hot spots (:mod:`~vivjax.post.hot_spots`: joints, stresses
-  around the section, damage rates) and the envelopes (:mod:`~vivjax.post.case_envelopes`)
-  to POST.h5 (:mod:`~vivjax.post.post_file`: its writer and reader) and its figures
-  (:mod:`~vivjax.post.figures`).
+- :mod:`~vivjax.post._envelopes`: min/mean/max along the riser, RMS A/D, range graphs;
+  :mod:`~vivjax.post._plots`: figures of a result file.
+- :mod:`~vivjax.post._command` and :mod:`~vivjax.post._fatigue_config`: ``vivjax post``,
+  from the load cases (:mod:`~vivjax.post._load_cases`: a result file's window and its
+  rebuilt model) through the hot spots (:mod:`~vivjax.post._hot_spots`: joints, stresses
+  around the section, damage rates) and the envelopes (:mod:`~vivjax.post._case_envelopes`)
+  to POST.h5 (:mod:`~vivjax.post._post_file`: its writer and reader) and its figures
+  (:mod:`~vivjax.post._figures`).
 
-Imports :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers` and
-:mod:`vivjax.io`; never calibration. The public names below (``__all__``) are loaded on
+Imports :mod:`vivjax._model`, :mod:`vivjax._physics`, :mod:`vivjax._solvers` and
+:mod:`vivjax._io`; never calibration. The public names below (``__all__``) are loaded on
 first use, so importing this package imports none of its modules.
 """
 
@@ -28,54 +28,54 @@ from vivjax._lazy import lazy_names
 #: public name -> module that defines it
 _PUBLIC: dict[str, str] = {
     # what ``vivjax post`` does
-    "post_process": "vivjax.post.command",
-    "load_fatigue_config": "vivjax.post.fatigue_config",
-    "FatigueConfig": "vivjax.post.fatigue_config",
-    "LoadCase": "vivjax.post.fatigue_config",
-    "plot_result": "vivjax.post.plots",
+    "post_process": "vivjax.post._command",
+    "load_fatigue_config": "vivjax.post._fatigue_config",
+    "FatigueConfig": "vivjax.post._fatigue_config",
+    "LoadCase": "vivjax.post._fatigue_config",
+    "plot_result": "vivjax.post._plots",
     # quantities from states
-    "static_results": "vivjax.post.quantities",
-    "dynamic_results": "vivjax.post.quantities",
-    "batched_dynamic_results": "vivjax.post.quantities",
+    "static_results": "vivjax.post._quantities",
+    "dynamic_results": "vivjax.post._quantities",
+    "batched_dynamic_results": "vivjax.post._quantities",
     # stresses around the section
-    "PipeSection": "vivjax.post.stresses",
-    "pipe_section": "vivjax.post.stresses",
-    "axial_stress": "vivjax.post.stresses",
-    "circumference_angles": "vivjax.post.stresses",
-    "bending_stress": "vivjax.post.stresses",
-    "longitudinal_stress": "vivjax.post.stresses",
-    "lame_stresses": "vivjax.post.stresses",
-    "von_mises_stress": "vivjax.post.stresses",
-    "pipe_stresses": "vivjax.post.stresses",
-    "JointBending": "vivjax.post.stresses",
-    "joint_bending": "vivjax.post.stresses",
+    "PipeSection": "vivjax.post._stresses",
+    "pipe_section": "vivjax.post._stresses",
+    "axial_stress": "vivjax.post._stresses",
+    "circumference_angles": "vivjax.post._stresses",
+    "bending_stress": "vivjax.post._stresses",
+    "longitudinal_stress": "vivjax.post._stresses",
+    "lame_stresses": "vivjax.post._stresses",
+    "von_mises_stress": "vivjax.post._stresses",
+    "pipe_stresses": "vivjax.post._stresses",
+    "JointBending": "vivjax.post._stresses",
+    "joint_bending": "vivjax.post._stresses",
     # fatigue: S-N curves, rainflow, Miner
-    "SNCurve": "vivjax.post.fatigue",
-    "sn_curve": "vivjax.post.fatigue",
-    "SN_CURVES": "vivjax.post.fatigue",
-    "ENVIRONMENTS": "vivjax.post.fatigue",
-    "rainflow_cycles": "vivjax.post.fatigue",
-    "miner_damage": "vivjax.post.fatigue",
-    "history_damage": "vivjax.post.fatigue",
-    "damage_per_year": "vivjax.post.fatigue",
-    "fatigue_life": "vivjax.post.fatigue",
-    "section_life": "vivjax.post.fatigue",
-    "combined_damage_rate": "vivjax.post.fatigue",
-    "combined_life": "vivjax.post.fatigue",
-    "fatigue_output": "vivjax.post.fatigue",
+    "SNCurve": "vivjax.post._fatigue",
+    "sn_curve": "vivjax.post._fatigue",
+    "SN_CURVES": "vivjax.post._fatigue",
+    "ENVIRONMENTS": "vivjax.post._fatigue",
+    "rainflow_cycles": "vivjax.post._fatigue",
+    "miner_damage": "vivjax.post._fatigue",
+    "history_damage": "vivjax.post._fatigue",
+    "damage_per_year": "vivjax.post._fatigue",
+    "fatigue_life": "vivjax.post._fatigue",
+    "section_life": "vivjax.post._fatigue",
+    "combined_damage_rate": "vivjax.post._fatigue",
+    "combined_life": "vivjax.post._fatigue",
+    "fatigue_output": "vivjax.post._fatigue",
     # spectral fatigue
-    "psd_welch": "vivjax.post.spectral",
-    "SpectralMoments": "vivjax.post.spectral",
-    "spectral_moments": "vivjax.post.spectral",
-    "narrow_band_damage_rate": "vivjax.post.spectral",
-    "dirlik_pdf": "vivjax.post.spectral",
-    "dirlik_damage_rate": "vivjax.post.spectral",
-    "spectral_damage": "vivjax.post.spectral",
+    "psd_welch": "vivjax.post._spectral",
+    "SpectralMoments": "vivjax.post._spectral",
+    "spectral_moments": "vivjax.post._spectral",
+    "narrow_band_damage_rate": "vivjax.post._spectral",
+    "dirlik_pdf": "vivjax.post._spectral",
+    "dirlik_damage_rate": "vivjax.post._spectral",
+    "spectral_damage": "vivjax.post._spectral",
     # envelopes
-    "time_window": "vivjax.post.envelopes",
-    "envelope": "vivjax.post.envelopes",
-    "motion_ad": "vivjax.post.envelopes",
-    "plot_range_graph": "vivjax.post.envelopes",
+    "time_window": "vivjax.post._envelopes",
+    "envelope": "vivjax.post._envelopes",
+    "motion_ad": "vivjax.post._envelopes",
+    "plot_range_graph": "vivjax.post._envelopes",
 }
 
 __all__ = list(_PUBLIC)

@@ -1,16 +1,16 @@
 """Frequency-domain VIV prediction from the modes and the Ce / Ca tables (``vivjax viv``).
 
-- :mod:`~vivjax.viv.balance`: the power balance of one cross-flow mode and its root
+- :mod:`~vivjax.viv._balance`: the power balance of one cross-flow mode and its root
   (pure jax, differentiable in the tables, the damping ratio and the current scale);
-- :mod:`~vivjax.viv.damage`: narrow-band (Rayleigh) fatigue damage at a mode's frequency,
+- :mod:`~vivjax.viv._damage`: narrow-band (Rayleigh) fatigue damage at a mode's frequency,
   one- and two-slope S-N curves;
-- :mod:`~vivjax.viv.response`: every candidate mode, mode competition (dominant mode,
+- :mod:`~vivjax.viv._response`: every candidate mode, mode competition (dominant mode,
   time sharing), RMS A/D, curvature, stress and damage along the riser;
-- :mod:`~vivjax.viv.predict`: :func:`~vivjax.viv.predict.predict_viv`, the inputs from a
+- :mod:`~vivjax.viv._predict`: :func:`~vivjax.viv._predict.predict_viv`, the inputs from a
   model at its static state;
-- :mod:`~vivjax.viv.command`: ``vivjax viv`` (HDF5 output and summary).
+- :mod:`~vivjax.viv._command`: ``vivjax viv`` (HDF5 output and summary).
 
-Imports :mod:`vivjax.model`, :mod:`vivjax.physics`, :mod:`vivjax.solvers`, :mod:`vivjax.io`
+Imports :mod:`vivjax._model`, :mod:`vivjax._physics`, :mod:`vivjax._solvers`, :mod:`vivjax._io`
 and :mod:`vivjax.post`; never calibration. The public names below (``__all__``) are loaded
 on first use, so importing this package imports none of its modules. Equations: docs/viv.md.
 """
@@ -21,11 +21,11 @@ from vivjax._lazy import lazy_names
 
 #: public name -> module that defines it
 _PUBLIC: dict[str, str] = {
-    "predict_viv": "vivjax.viv.predict",
-    "VIVPrediction": "vivjax.viv.predict",
-    "predict_viv_profiles": "vivjax.viv.profiles",
-    "VIVProfiles": "vivjax.viv.profiles",
-    "rayleigh_damage_rate": "vivjax.viv.damage",
+    "predict_viv": "vivjax.viv._predict",
+    "VIVPrediction": "vivjax.viv._predict",
+    "predict_viv_profiles": "vivjax.viv._profiles",
+    "VIVProfiles": "vivjax.viv._profiles",
+    "rayleigh_damage_rate": "vivjax.viv._damage",
 }
 
 __all__ = list(_PUBLIC)
