@@ -27,7 +27,6 @@ from vivjax._solvers.simulate import default_max_steps
 from vivjax.calibration import (
     CalibrationConfigError,
     build_problem,
-    commands,
     fit,
     gauss_newton_covariance,
     loss_and_grad,
@@ -37,6 +36,7 @@ from vivjax.calibration import (
     total_loss,
     write_record,
 )
+from vivjax.calibration import _commands as commands
 from vivjax.calibration._noise import WARNING as NOISE_WARNING
 from vivjax.calibration._output import plots_folder
 

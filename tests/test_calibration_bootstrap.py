@@ -5,10 +5,10 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax.calibration import _commands as commands
 from vivjax.calibration import (
     bootstrap_uncertainty,
     build_problem,
-    commands,
     fit,
     fit_uncertainty,
     parse_calibration_config,

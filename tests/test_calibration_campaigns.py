@@ -17,7 +17,7 @@ jax.config.update("jax_enable_x64", True)
 
 from vivjax._io.records import ModelInfo, Record, Run, write_record  # noqa: E402
 from vivjax._io.tables import load_table  # noqa: E402
-from vivjax.calibration import commands  # noqa: E402
+from vivjax.calibration import _commands as commands  # noqa: E402
 from vivjax.calibration._config import parse_calibration_config  # noqa: E402
 from vivjax.calibration._losses import with_coefficients  # noqa: E402
 from vivjax.calibration._parameters import Parameters  # noqa: E402

@@ -251,7 +251,8 @@ def test_forced_response_twin_recovers_ce_and_ca(tmp_path):
     start. Every grid value whose standard deviation (Gauss-Newton) is below 1 % of its
     truth is recovered within 3 %."""
     from vivjax._io.tables import save_tables
-    from vivjax.calibration import commands, synthesize_record, write_record
+    from vivjax.calibration import _commands as commands
+    from vivjax.calibration import synthesize_record, write_record
     from vivjax.calibration._synth import load_synth_config
 
     make_truth_tables, ce_true, ca_true = _truth()

@@ -17,7 +17,6 @@ from vivjax.calibration import (
     Run,
     SetupError,
     build_problem,
-    commands,
     fit,
     flexible_riser_model,
     hydrodynamic_force,
@@ -27,6 +26,7 @@ from vivjax.calibration import (
     rigid_cylinder_model,
     write_record,
 )
+from vivjax.calibration import _commands as commands
 from vivjax.calibration._problem import compiled, theta_residuals
 from vivjax.calibration._synth import current_profile, validate_synth_table
 

@@ -18,7 +18,6 @@ from vivjax.calibration import (
     Record,
     Run,
     build_problem,
-    commands,
     estimate_noise_std,
     fit,
     noise_check,
@@ -27,6 +26,7 @@ from vivjax.calibration import (
     simulated_observations,
     write_record,
 )
+from vivjax.calibration import _commands as commands
 from vivjax.calibration._noise import NOISE_FACTOR, WARNING
 
 D, L, MASS, AMPLITUDE = 0.1, 1.0, 10.0, 0.05

@@ -230,7 +230,7 @@ def _table_config(tmp_path, cd):
 
 @pytest.mark.slow
 def test_resume_refuses_changed_inputs(tmp_path, capsys):
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import load_config
 
     cfg = _table_config(tmp_path, 1.0)

@@ -125,8 +125,8 @@ def test_calibration_key_tables_are_current():
     from pathlib import Path
 
     from vivjax._io.schema import schema_markdown as markdown
-    from vivjax.calibration import config as calibration_config
-    from vivjax.calibration import synth
+    from vivjax.calibration import _config as calibration_config
+    from vivjax.calibration import _synth as synth
 
     def without(table, prefix):
         rows = [r for r in table.splitlines() if not r.startswith(f"| `{prefix}")]

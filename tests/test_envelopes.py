@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from vivjax.post import envelopes as en
+from vivjax.post import _envelopes as en
 
 jax.config.update("jax_enable_x64", True)
 

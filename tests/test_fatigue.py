@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import rainflow
 
-from vivjax.post import fatigue as fa
+from vivjax.post import _fatigue as fa
 
 MPA = 1.0e6
 CURVES = ["B1", "C", "D", "E", "F1"]

@@ -104,7 +104,7 @@ def test_static_and_modes_file(tmp_path):
 def test_interrupted_run_resumes_to_the_same_file(tmp_path, monkeypatch, solver):
     """Also for a constant-step solver whose default step depends on the state: the
     resumed run takes the uninterrupted run's step."""
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import load_config
 
     cfg = tmp_path / "beam.toml"

@@ -284,7 +284,7 @@ def test_damaged_chunks_are_run_again_to_the_same_file(tmp_path, capsys):
     """A torn (truncated) chunk file, a chunk whose arrays no longer match their checksum
     and a stray temporary file: resume keeps the chunks before the first damaged one, runs
     the rest again and writes the uninterrupted file bit for bit."""
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import load_config
 
     cfg = tmp_path / "beam.toml"
@@ -320,7 +320,7 @@ def test_failed_integration_keeps_its_outputs_marked_incomplete(tmp_path, monkey
     """A time integration that fails after two chunks leaves their outputs under the final
     name, marked ``incomplete``, equal to the first outputs of the whole run, and no
     partial folder."""
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import load_config
     from vivjax._solvers.simulate import SimulationError
 

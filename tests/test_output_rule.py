@@ -135,7 +135,7 @@ def result(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def partial(tmp_path_factory) -> Path:
     """The partial file of a run stopped after its first chunk."""
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import load_config
 
     folder = tmp_path_factory.mktemp("partial")

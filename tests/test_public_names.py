@@ -74,12 +74,18 @@ def test_docs_api_lists_every_public_name(namespace):
 
 def _python_sources() -> list[tuple[str, str]]:
     """(where, code) for every piece of Python a user reads: the python blocks of the README
-    and docs, the experiments' scripts, the notebooks' scripts and their code cells."""
+    and docs, the scripts of the experiments and the calibration campaigns, the notebooks'
+    scripts and their code cells."""
     sources = []
     for md in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
         for i, block in enumerate(re.findall(r"```python\n(.*?)```", md.read_text(), re.S)):
             sources.append((f"{md.relative_to(ROOT)} python block {i + 1}", block))
-    for py in [*sorted((ROOT / "experiments").rglob("*.py")), *(ROOT / "notebooks").glob("*.py")]:
+    scripts = [
+        *sorted((ROOT / "experiments").rglob("*.py")),
+        *sorted((ROOT / "calibration").rglob("*.py")),
+        *(ROOT / "notebooks").glob("*.py"),
+    ]
+    for py in scripts:
         sources.append((str(py.relative_to(ROOT)), py.read_text()))
     for nb in sorted((ROOT / "notebooks").glob("*.ipynb")):
         cells = json.loads(nb.read_text())["cells"]
@@ -168,7 +174,7 @@ def test_the_check_finds_internal_names():
         "line 3: vivjax._physics.lift._cross_flow",
         "line 4: vivjax.rhs",
         "line 6: vivjax.io.config.x",
-        "line 9: vivjax.post._fatigue.x",
+        "line 9: vivjax.post.fatigue.x",
     ]
 
 

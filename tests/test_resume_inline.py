@@ -6,7 +6,7 @@ the checkpoint; the component frequencies are computed again from the statics.""
 import pytest
 from test_kill_resume import assert_same_file
 
-from vivjax import pipeline
+from vivjax import _pipeline as pipeline
 from vivjax._io.config import load_config
 
 from cases import tensioned_beam

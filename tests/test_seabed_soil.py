@@ -574,7 +574,7 @@ def test_interrupted_soil_run_resumes_to_the_same_file(tmp_path):
     a current ramped in across it)."""
     import h5py
 
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import parse_config
 
     text = f"""

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from vivjax.post import fatigue as fa
-from vivjax.post import spectral as sp
+from vivjax.post import _fatigue as fa
+from vivjax.post import _spectral as sp
 
 jax.config.update("jax_enable_x64", True)
 

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.post import stresses as st
+from vivjax.post import _stresses as st
 
 jax.config.update("jax_enable_x64", True)
 

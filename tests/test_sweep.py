@@ -25,7 +25,7 @@ from vivjax._io.config import ConfigError
 from vivjax._io.results_file import ResumeError
 from vivjax._solvers.simulate import initial_state, simulate, solve_dynamics
 from vivjax._solvers.statics import solve_statics
-from vivjax.sweep import command
+from vivjax.sweep import _command as command
 from vivjax.sweep._config import RESPONSES, parse_sweep, sweep_markdown
 from vivjax.sweep._distributed import chunk_task
 from vivjax.sweep._plots import plot_sweep
@@ -490,7 +490,7 @@ def test_a_worker_gets_the_validated_sweep_without_parsing_it(tmp_path, monkeypa
     same sweep, and no text is parsed or file read on the worker."""
     import pickle
 
-    from vivjax.sweep import config as sweep_config
+    from vivjax.sweep import _config as sweep_config
 
     sweep = load(tmp_path, MAIN)
     payload = pickle.loads(pickle.dumps(sweep.payload()))

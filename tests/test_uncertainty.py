@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vivjax.calibration import build_problem, commands, load_calibration_config
+from vivjax.calibration import _commands as commands
+from vivjax.calibration import build_problem, load_calibration_config
 from vivjax.calibration._covariance import _entry_names, gauss_newton_uncertainty, per_key
 
 N = 12

@@ -19,7 +19,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration import commands  # noqa: E402
+from vivjax.calibration import calibrate_main, synth_main  # noqa: E402
 
 HERE = Path(__file__).parent
 
@@ -37,10 +37,8 @@ def main() -> int:
     for case in cases:
         record = HERE / f"{case}.h5"
         if args.resynth or not record.exists():
-            status |= commands.synth_main(HERE / f"synth_{case}.toml", record)
-        status |= commands.calibrate_main(
-            HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5"
-        )
+            status |= synth_main(HERE / f"synth_{case}.toml", record)
+        status |= calibrate_main(HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5")
     return status
 
 

@@ -46,9 +46,7 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax._io.tables import save_tables  # noqa: E402
-from vivjax._physics.builtin_tables import builtin_table  # noqa: E402
-from vivjax._physics.coefficients import CoefficientTable  # noqa: E402
+from vivjax import CoefficientTable, builtin_table, save_tables  # noqa: E402
 
 HERE = Path(__file__).parent
 ROUGHNESS = (0.0, 0.0008, 0.0025)

@@ -33,10 +33,8 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax._io.tables import load_table, save_tables  # noqa: E402
-from vivjax._physics.builtin_tables import excitation_table  # noqa: E402
-from vivjax._physics.coefficients import CoefficientTable  # noqa: E402
-from vivjax.calibration._prediction import free_response_curve, lock_in_range  # noqa: E402
+from vivjax import CoefficientTable, excitation_table, load_table, save_tables  # noqa: E402
+from vivjax.calibration import free_response_curve, lock_in_range  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 REFERENCE_FIT = HERE / "reference_fit_forced_response.h5"

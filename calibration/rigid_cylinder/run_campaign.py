@@ -32,7 +32,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration import commands  # noqa: E402
+from vivjax.calibration import calibrate_main, synth_main  # noqa: E402
 
 HERE = Path(__file__).parent
 CASES = ("fixed", "forced", "fixed_rough", "forced_response", "fixed_inclined")
@@ -48,8 +48,7 @@ def synth_rough(resynth: bool) -> None:
     """The truth table and the three fixed-cylinder records of case ``fixed_rough``."""
     import make_truth_tables
 
-    from vivjax._io.records import write_record
-    from vivjax.calibration._synth import load_synth_config, synthesize_record
+    from vivjax.calibration import load_synth_config, synthesize_record, write_record
 
     if resynth or not (HERE / "truth_cd_rough.h5").exists():
         make_truth_tables.write_rough()
@@ -83,10 +82,8 @@ def main() -> int:
 
             make_truth_tables.write_inclined()
         if case != "fixed_rough" and (args.resynth or not record.exists()):
-            status |= commands.synth_main(HERE / f"synth_{case}.toml", record)
-        status |= commands.calibrate_main(
-            HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5"
-        )
+            status |= synth_main(HERE / f"synth_{case}.toml", record)
+        status |= calibrate_main(HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5")
     return status
 
 

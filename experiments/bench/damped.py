@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 from common import DAMPED_AXIAL_DAMPING_RATIO, SEED, bench_data, machine_load  # noqa: E402
 
-from vivjax import pipeline  # noqa: E402
+from vivjax import _pipeline as pipeline  # noqa: E402
 from vivjax._io.config import parse_config  # noqa: E402
 from vivjax._solvers.modes import with_lift_modes, with_structural_damping  # noqa: E402
 from vivjax._solvers.simulate import initial_state, simulate  # noqa: E402

@@ -100,6 +100,7 @@ _PUBLIC: dict[str, str] = {
     "aspect_ratio_factor": "vivjax._physics.coefficients",
     "builtin_table": "vivjax._physics.builtin_tables",
     "builtin_table_names": "vivjax._physics.builtin_tables",
+    "excitation_table": "vivjax._physics.builtin_tables",
     "load_table": "vivjax._io.tables",
     "save_tables": "vivjax._io.tables",
     "save_table_csv": "vivjax._io.tables",

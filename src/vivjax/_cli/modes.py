@@ -15,7 +15,7 @@ def add_arguments(parser) -> None:
 
 
 def modes_from_args(args) -> int:
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import ConfigError
 
     if args.count < 1:

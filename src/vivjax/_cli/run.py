@@ -25,7 +25,7 @@ def add_arguments(parser) -> None:
 
 
 def run_from_args(args) -> int:
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._interrupts import Interrupted, StopRequest
     from vivjax._solvers.simulate import SimulationError
 

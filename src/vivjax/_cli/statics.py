@@ -13,7 +13,7 @@ def add_arguments(parser) -> None:
 
 
 def statics_from_args(args) -> int:
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
 
     _, config = load_model_config(args)
     with claim_model_output(args, config, "statics") as out_path:

@@ -36,7 +36,7 @@ def _config_damping(config) -> float | None:
 
 def viv_from_args(args) -> int:
     """``vivjax viv CONFIG [--fatigue F] [-o OUT] [--competition C] [--damping-ratio Z]``."""
-    from vivjax import pipeline
+    from vivjax import _pipeline as pipeline
     from vivjax._io.config import ConfigError
     from vivjax.post._fatigue_config import load_fatigue_config
     from vivjax.post._stresses import WallChangesError

@@ -48,6 +48,7 @@ from vivjax._lazy import lazy_names
 _PUBLIC: dict[str, str] = {
     # what ``vivjax calibrate`` does
     "calibrate_main": "vivjax.calibration._commands",
+    "synth_main": "vivjax.calibration._commands",
     # config, problem, fit, output
     "CalibrationConfig": "vivjax.calibration._config",
     "CalibrationConfigError": "vivjax.calibration._config",
@@ -123,6 +124,7 @@ _PUBLIC: dict[str, str] = {
     "lock_in_range": "vivjax.calibration._prediction",
     # synthetic records
     "synthesize_record": "vivjax.calibration._synth",
+    "load_synth_config": "vivjax.calibration._synth",
     "write_synthetic_record": "vivjax.calibration._synth",
 }
 

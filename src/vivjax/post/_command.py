@@ -175,7 +175,7 @@ def post_process(
 
 def _post_process(items, fatigue_config, output: Path, plots: bool) -> dict:
     """:func:`post_process` once the output is claimed."""
-    from vivjax.post import fatigue as fat
+    from vivjax.post import _fatigue as fat
     from vivjax.post._stresses import circumference_angles
 
     window = fatigue_config.window if fatigue_config is not None else None

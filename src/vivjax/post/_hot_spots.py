@@ -117,7 +117,7 @@ def _spectral_rates(sigma, dt, nperseg: int, curve, thickness: float):
     """Damage per second of each history (time on axis 0): Dirlik with the S-N curve,
     the narrow-band (Rayleigh) estimate with its first slope (used where Dirlik's
     parameters are not finite: a pure tone), and m0."""
-    from vivjax.post import spectral
+    from vivjax.post import _spectral as spectral
 
     f, g = spectral.psd_welch(sigma, dt, nperseg)
     mom = spectral.spectral_moments(f, g)
@@ -139,7 +139,7 @@ class StressSettings:
 
 def case_stresses(case: CaseWindow, st: StressSettings) -> dict:
     """Per-time stresses at the hot spots (reduced around the section) and damage rates."""
-    from vivjax.post import fatigue as fat
+    from vivjax.post import _fatigue as fat
     from vivjax.post._stresses import joint_pipe_walls, pipe_section, pipe_stresses
 
     moment, arc, pairs = hot_spot_bending(case.model, case.data["position"], reference_shape(case))

@@ -61,7 +61,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     from vivjax._interrupts import Interrupted
     from vivjax._io.build import input_files
     from vivjax._io.files import claim_output
-    from vivjax.sweep import distributed
+    from vivjax.sweep import _distributed as distributed
     from vivjax.sweep._config import load_sweep
     from vivjax.sweep._run import run_sweep
 

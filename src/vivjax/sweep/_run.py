@@ -139,7 +139,7 @@ def _chunk_results(sweep, plan, built, todo, workers, scheduler, client, task):
     if workers is None and scheduler is None and client is None:
         yield ((i, run_chunk(sweep, i, plan, built)) for i in todo)
         return
-    from vivjax.sweep import distributed
+    from vivjax.sweep import _distributed as distributed
 
     with contextlib.ExitStack() as stack_:
         if client is None:
