@@ -42,6 +42,18 @@ def _put(g, name, data, units, long_name, scale=None):
     return ds
 
 
+def _put_header(f, prediction, config_text: str) -> None:
+    """The root attributes of both prediction files: the version, the config text, the
+    prediction's settings and where its excitation table came from."""
+    from vivjax._version import __version__
+
+    f.attrs["vivjax_version"] = __version__
+    f.attrs["config"] = config_text
+    for k, v in prediction.settings.items():
+        f.attrs[k] = v
+    f.attrs["excitation_source"] = prediction.excitation_source
+
+
 def _put_lives(g, life_pt, joints, critical, problem, critical_what: str) -> None:
     """The life along the riser (the shortest around each section), the critical point and
     the fatigue settings, in group ``g`` of a result file."""
@@ -92,17 +104,12 @@ def write_viv(path: Path, pred, config_text: str = "") -> None:
     import h5py
 
     from vivjax._io.files import atomic_write
-    from vivjax._version import __version__
 
     res = pred.response
 
     def write(tmp):
         with h5py.File(tmp, "w") as f:
-            f.attrs["vivjax_version"] = __version__
-            f.attrs["config"] = config_text
-            for k, v in pred.settings.items():
-                f.attrs[k] = v
-            f.attrs["excitation_source"] = pred.excitation_source
+            _put_header(f, pred, config_text)
             f.attrs["dominant_mode"] = -1 if pred.dominant is None else int(pred.dominant)
             s = _put(
                 f,
@@ -263,7 +270,6 @@ def write_viv_profiles(path: Path, sweep, config_text: str = "") -> None:
     import h5py
 
     from vivjax._io.files import atomic_write
-    from vivjax._version import __version__
 
     res = sweep.response
     n = sweep.probability.size
@@ -277,11 +283,7 @@ def write_viv_profiles(path: Path, sweep, config_text: str = "") -> None:
 
     def write(tmp):
         with h5py.File(tmp, "w") as f:
-            f.attrs["vivjax_version"] = __version__
-            f.attrs["config"] = config_text
-            for k, v in sweep.settings.items():
-                f.attrs[k] = v
-            f.attrs["excitation_source"] = sweep.excitation_source
+            _put_header(f, sweep, config_text)
             s = _put(
                 f,
                 "arc_length_segments",
