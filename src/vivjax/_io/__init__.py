@@ -24,7 +24,12 @@
   the processing steps (:mod:`~vivjax._io.tank_signals`) and the record's layout and
   provenance values (:mod:`~vivjax._io.tank_record`).
 - :mod:`~vivjax._io.scatter`: wave scatter diagrams.
-- :mod:`~vivjax._io.results_file`: HDF5 result files, written; :mod:`~vivjax._io.results`:
+- :mod:`~vivjax._io.results_file`: HDF5 result files, written, re-exporting its parts: the
+  layout with its attributes and dimension scales (:mod:`~vivjax._io.result_layout`), the
+  files of a result in progress (:mod:`~vivjax._io.result_partial`), the checkpoints
+  (:mod:`~vivjax._io.result_checkpoint`), the time series filled into an open file
+  (:mod:`~vivjax._io.result_fill`) and the writer of a dynamic run
+  (:mod:`~vivjax._io.result_writer`); :mod:`~vivjax._io.results`:
   result files read (:func:`~vivjax._io.results.read_result`); :mod:`~vivjax._io.files`:
   atomic writes, output checks, locks and input digests.
 

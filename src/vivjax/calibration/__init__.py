@@ -4,7 +4,12 @@ Modules, each importing only those before it (no cycles, no imports inside funct
 
 - :mod:`~vivjax.calibration._parameters`: the free coefficient entries and their transforms;
 - :mod:`~vivjax.calibration._setups`: towing-tank set-ups as models, sensor observations
-  (records: :mod:`vivjax._io.records`, CSV import :mod:`vivjax._io.record_csv`);
+  (records: :mod:`vivjax._io.records`, CSV import :mod:`vivjax._io.record_csv`),
+  re-exporting its parts: what both set-ups share (:mod:`~vivjax.calibration._setups_shared`),
+  the rigid-cylinder set-up and its sensors (:mod:`~vivjax.calibration._setups_rigid`,
+  :mod:`~vivjax.calibration._setups_rigid_sensors`), the flexible-riser set-up and its
+  sensors (:mod:`~vivjax.calibration._setups_flexible`,
+  :mod:`~vivjax.calibration._setups_flexible_sensors`);
 - :mod:`~vivjax.calibration._modal`: modal analysis of flexible-riser responses;
 - :mod:`~vivjax.calibration._samples`: the measured samples a loss uses (window, thinning,
   padding);
@@ -27,7 +32,11 @@ Modules, each importing only those before it (no cycles, no imports inside funct
 - :mod:`~vivjax.calibration._noise`: residuals against the measurement noise;
 - :mod:`~vivjax.calibration._bootstrap`: error bars from refits over resampled runs;
 - :mod:`~vivjax.calibration._output`: fitted tables, simulated observations, plots;
-- :mod:`~vivjax.calibration._synth`: synthetic records (the synth config);
+- :mod:`~vivjax.calibration._synth`: synthetic records (the synth config), re-exporting its
+  parts: the schema (:mod:`~vivjax.calibration._synth_schema`), the rules between keys and
+  the loader (:mod:`~vivjax.calibration._synth_config`), the noise
+  (:mod:`~vivjax.calibration._synth_noise`) and the simulated runs of each record kind
+  (:mod:`~vivjax.calibration._synth_runs`);
 - :mod:`~vivjax.calibration._prediction`: predictions from fitted tables (the free
   response curve of a spring-mounted cylinder);
 - :mod:`~vivjax.calibration._commands`: ``vivjax calibrate`` and ``vivjax synth`` as
