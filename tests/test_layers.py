@@ -22,7 +22,7 @@ ALLOWED = {
     "_model": BASE | {"_physics"},
     "_physics": BASE | {"_model"},
     "_solvers": BASE | {"_model", "_physics"},
-    "_io": BASE | {"_exit", "_model", "_physics"},
+    "_io": BASE | {"_exit", "_model", "_physics", "_solvers"},  # run settings' Integration
     "post": BASE | {"_model", "_physics", "_solvers", "_io"},
     "_pipeline": BASE | {"_model", "_physics", "_solvers", "_io", "post"},
     "sweep": BASE | {"_exit", "_model", "_physics", "_solvers", "_io", "post", "_pipeline"},

@@ -69,6 +69,7 @@ _PUBLIC: dict[str, str] = {
     "with_lift_modes": "vivjax._solvers.modes",
     "rayleigh_coefficients": "vivjax._physics.damping",
     "simulate": "vivjax._solvers.simulate",
+    "Integration": "vivjax._solvers.integration",
     "solve_dynamics": "vivjax._solvers.simulate",
     "initial_state": "vivjax._solvers.simulate",
     "Trajectory": "vivjax._solvers.simulate",

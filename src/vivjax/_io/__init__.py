@@ -28,6 +28,7 @@
   result files read (:func:`~vivjax._io.results.read_result`); :mod:`~vivjax._io.files`:
   atomic writes, output checks, locks and input digests.
 
-Imports :mod:`vivjax._model` and :mod:`vivjax._physics` (to build models); never solvers,
-post or calibration. Importing this package imports none of its modules.
+Imports :mod:`vivjax._model` and :mod:`vivjax._physics` (to build models) and
+:mod:`vivjax._solvers.integration` (the run settings' time integration); never the rest of
+the solvers, post or calibration. Importing this package imports none of its modules.
 """

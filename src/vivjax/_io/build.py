@@ -54,6 +54,7 @@ from vivjax._io.inputs import MAX_TABLE_BYTES as MAX_TABLE_BYTES
 from vivjax._io.inputs import input_files as input_files
 from vivjax._model import Boundary, InternalFluid, Model, Section, StructuralDamping
 from vivjax._physics.structure import joint_stiffness
+from vivjax._solvers.integration import Integration
 
 __all__ = [
     "SimulationSettings",
@@ -68,19 +69,39 @@ __all__ = [
 
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Run settings of the ``[simulation]`` and ``[statics]`` tables (plain Python)."""
+    """Run settings of the ``[simulation]`` and ``[statics]`` tables: the time integration
+    as one :class:`~vivjax._solvers.integration.Integration` (``solver``, ``rtol``,
+    ``atol``, ``max_steps``, ``time_step``; readable here too, ``solver`` as its name), the
+    run's length and outputs, the statics' settings."""
 
     duration: float
     output_interval: float
-    solver: str
-    rtol: float
-    atol: float
-    max_steps: int | None
+    integration: Integration
     chunk_outputs: int
-    time_step: float | None
     statics_tolerance: float
     statics_max_iterations: int
     statics_load_steps: int
+
+    @property
+    def solver(self) -> str:
+        """The solver's name (``simulation.solver``)."""
+        return self.integration.name
+
+    @property
+    def rtol(self) -> float:
+        return self.integration.rtol
+
+    @property
+    def atol(self) -> float:
+        return self.integration.atol
+
+    @property
+    def max_steps(self) -> int | None:
+        return self.integration.max_steps
+
+    @property
+    def time_step(self) -> float | None:
+        return self.integration.time_step
 
 
 def initial_positions(config: Config) -> np.ndarray:
@@ -216,12 +237,8 @@ def build_model(config: Config) -> tuple[Model, SimulationSettings]:
     settings = SimulationSettings(
         duration=sim["duration"],
         output_interval=sim["output_interval"],
-        solver=sim["solver"],
-        rtol=sim["rtol"],
-        atol=sim["atol"],
-        max_steps=sim["max_steps"],
+        integration=Integration.from_keys(sim),
         chunk_outputs=sim["chunk_outputs"],
-        time_step=sim["time_step"],
         statics_tolerance=st["tolerance"],
         statics_max_iterations=st["max_iterations"],
         statics_load_steps=st["load_steps"],

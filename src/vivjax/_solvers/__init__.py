@@ -2,6 +2,8 @@
 
 - :mod:`~vivjax._solvers.simulate`: ``solve_dynamics`` (one diffrax solve, jittable,
   vmappable, differentiable) and ``simulate`` (a long run in compiled chunks).
+- :mod:`~vivjax._solvers.integration`: the solvers by name and ``Integration``, a run's
+  time integration settings as one frozen, hashable value.
 - :mod:`~vivjax._solvers.verlet` and :mod:`~vivjax._solvers.imex`: the constant-step
   solvers (velocity Verlet; IMEX Newmark with the axial springs implicit), and
   :mod:`~vivjax._solvers.fixed_step`, their lean loop with its reverse pass.

@@ -10,7 +10,8 @@ step cap per chunk scales with the chunk's duration over the axial wave time ste
 l0 sqrt(m / EA), so a long run of a stiff line does not stop at an arbitrary cap. The
 constant-step solvers (``verlet``, ``imex``) run each chunk through
 :func:`vivjax._solvers.fixed_step.integrate_fixed_step`, the same solvers' steps in a lean
-scan without diffrax's controller and save bookkeeping.
+scan without diffrax's controller and save bookkeeping. Both take the time integration as
+one :class:`vivjax._solvers.integration.Integration` (or its fields as keywords).
 """
 
 from __future__ import annotations
@@ -31,57 +32,15 @@ from vivjax._physics.seabed import initial_soil_state
 from vivjax._precision import require_x64
 from vivjax._progress import progress_bar
 from vivjax._solvers.fixed_step import FIXED_STEP_SOLVERS, integrate_fixed_step, rhs_term
-from vivjax._solvers.imex import IMEXNewmark
 from vivjax._solvers.imex import default_time_step as imex_time_step
+from vivjax._solvers.integration import CONSTANT_STEP_TYPES as CONSTANT_STEP_TYPES
+from vivjax._solvers.integration import SOLVERS as SOLVERS
+from vivjax._solvers.integration import Integration, integration_of, resolve_solver
+from vivjax._solvers.integration import is_constant_step as is_constant_step
+from vivjax._solvers.integration import solver_name as solver_name
 from vivjax._solvers.verlet import VelocityVerlet, stable_time_step
 
 CONSTANT_STEP_SOLVERS = tuple(FIXED_STEP_SOLVERS)  # ("verlet", "imex")
-#: The solver types that always run at a constant step (the lean loop of
-#: :mod:`vivjax._solvers.fixed_step`).
-CONSTANT_STEP_TYPES = (VelocityVerlet, IMEXNewmark)
-
-#: Solver names (the ``simulation.solver`` values) and their classes.
-SOLVERS: dict[str, type[diffrax.AbstractSolver]] = {
-    "verlet": VelocityVerlet,
-    "imex": IMEXNewmark,
-    "dopri5": diffrax.Dopri5,
-    "tsit5": diffrax.Tsit5,
-    "dopri8": diffrax.Dopri8,
-    "heun": diffrax.Heun,
-    "bosh3": diffrax.Bosh3,
-    "kvaerno5": diffrax.Kvaerno5,
-}
-
-
-def resolve_solver(solver: str | diffrax.AbstractSolver) -> diffrax.AbstractSolver:
-    """The solver object of ``solver``: a name of :data:`SOLVERS` gives a new instance of
-    its class, a diffrax solver object is returned as it is. Raises ``ValueError`` naming
-    the allowed names for another string."""
-    if isinstance(solver, diffrax.AbstractSolver):
-        return solver
-    if solver not in SOLVERS:
-        raise ValueError(f"solver = {solver!r}: allowed are {', '.join(SOLVERS)}")
-    return SOLVERS[solver]()
-
-
-def solver_name(solver: str | diffrax.AbstractSolver) -> str:
-    """The name of a solver in :data:`SOLVERS` (for messages and the fixed-step loop): the
-    name itself, or the name of a solver object's class (or of the class it derives
-    from); the class name for a solver object of another class."""
-    if isinstance(solver, str):
-        return solver
-    for name, cls in SOLVERS.items():
-        if type(solver) is cls:
-            return name
-    for name, cls in SOLVERS.items():
-        if isinstance(solver, cls):
-            return name
-    return type(solver).__name__
-
-
-def is_constant_step(solver: str | diffrax.AbstractSolver) -> bool:
-    """Whether ``solver`` always runs at a constant step (:data:`CONSTANT_STEP_TYPES`)."""
-    return isinstance(resolve_solver(solver), CONSTANT_STEP_TYPES)
 
 
 class StepSizeError(UserError, ValueError):
@@ -171,25 +130,49 @@ def solve_dynamics(
     t1,
     ts,
     *,
-    solver: str | diffrax.AbstractSolver = "dopri5",
-    rtol: float = 1e-6,
-    atol: float = 1e-8,
-    max_steps: int = 100_000,
+    integration: Integration | None = None,
+    solver: str | diffrax.AbstractSolver | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
     dt0=None,
-    constant_step: bool = False,
+    constant_step: bool | None = None,
     adjoint: diffrax.AbstractAdjoint | None = None,
     throw: bool = True,
 ) -> diffrax.Solution:
     """Integrate from ``y0`` at ``t0`` to ``t1``, saving at ``ts``. Jittable and
     differentiable (``RecursiveCheckpointAdjoint`` by default, memory bounded by
-    ``max_steps``). ``solver`` is a diffrax solver or its name (see :data:`SOLVERS`,
-    :func:`resolve_solver`); implicit solvers (``kvaerno5``) use a PID controller too.
-    ``constant_step`` (or ``rtol = 0``) with ``dt0`` gives a constant step ``dt0``.
-    ``verlet`` and ``imex`` always run at a constant step: ``dt0``, by default
-    :func:`vivjax._solvers.verlet.stable_time_step` and
+    ``max_steps``). ``integration`` (:class:`~vivjax._solvers.integration.Integration`)
+    holds the solver, ``rtol``, ``atol``, ``max_steps`` (None: 100 000) and, as ``dt0``,
+    its ``time_step`` (a constant step where it is set); or give those as keywords
+    (``solver`` a diffrax solver or its name, see :data:`SOLVERS`, default ``dopri5``;
+    ``rtol = 1e-6``, ``atol = 1e-8``, ``max_steps = 100_000``), not both. Implicit solvers
+    (``kvaerno5``) use a PID controller too. ``constant_step`` (or ``rtol = 0``) with
+    ``dt0`` gives a constant step ``dt0``. ``verlet`` and ``imex`` always run at a
+    constant step: ``dt0``, by default :func:`vivjax._solvers.verlet.stable_time_step` and
     :func:`vivjax._solvers.imex.default_time_step` (rtol and atol unused)."""
+    if integration is not None:
+        integration = integration_of(
+            integration,
+            "solve_dynamics",
+            solver=solver,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            dt0=dt0,
+            constant_step=constant_step,
+        )
+        method, rtol, atol = integration.solver, integration.rtol, integration.atol
+        max_steps = integration.max_steps
+        dt0 = integration.time_step
+        constant_step = dt0 is not None
+    else:
+        method = resolve_solver("dopri5" if solver is None else solver)
+        rtol = 1e-6 if rtol is None else rtol
+        atol = 1e-8 if atol is None else atol
+    if max_steps is None:
+        max_steps = 100_000
     term = rhs_term()
-    method = resolve_solver(solver)
     controller: diffrax.AbstractStepSizeController
     if isinstance(method, CONSTANT_STEP_TYPES):
         controller = diffrax.ConstantStepSize()
@@ -265,9 +248,10 @@ def simulate(
     duration: float,
     output_interval: float,
     *,
-    solver: str | diffrax.AbstractSolver = "dopri5",
-    rtol: float = 1e-6,
-    atol: float = 1e-8,
+    integration: Integration | None = None,
+    solver: str | diffrax.AbstractSolver | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
     max_steps: int | None = None,
     time_step: float | None = None,
     step_position=None,
@@ -284,9 +268,14 @@ def simulate(
     Output k (1-based) is at ``t_start + (start_index + k) * output_interval``, and the state
     ``y0`` is the one at output ``start_index``: a resumed run passes the index of its
     checkpoint, so its times and chunk boundaries are bit-for-bit those of an uninterrupted
-    run. ``solver`` is a name of :data:`SOLVERS` or a solver object (:func:`resolve_solver`).
-    ``time_step`` runs the solver at that constant step; ``verlet`` and ``imex`` always
-    run at a constant step, by default :func:`vivjax._solvers.verlet.stable_time_step` or
+    run. ``integration`` (:class:`~vivjax._solvers.integration.Integration`) holds the
+    solver, ``rtol``, ``atol``, ``max_steps`` (per chunk) and ``time_step``; or give those
+    as keywords, not both (a ``TypeError`` otherwise): ``solver`` a name of
+    :data:`SOLVERS` or a solver object (:func:`resolve_solver`), default ``dopri5``,
+    ``rtol = 1e-6``, ``atol = 1e-8``. ``max_steps`` None: from the chunk's duration
+    (:func:`default_max_steps`). ``time_step`` runs the solver at that constant step;
+    ``verlet`` and ``imex`` always run at a constant step, by default
+    :func:`vivjax._solvers.verlet.stable_time_step` or
     :func:`vivjax._solvers.imex.default_time_step`, rounded down so that a whole number of
     steps fits in ``output_interval`` (outputs fall on step ends); ``imex``'s is computed at
     ``step_position`` (default ``y0.position``) with the ends at ``t_start``, so a resumed
@@ -294,9 +283,18 @@ def simulate(
     :class:`SimulationError` if a chunk fails."""
     require_x64()
     check_switches(model)
-    method = resolve_solver(solver)
-    name = solver_name(method)
-    constant = isinstance(method, CONSTANT_STEP_TYPES)
+    integration = integration_of(
+        integration,
+        "simulate",
+        solver=solver,
+        rtol=rtol,
+        atol=atol,
+        max_steps=max_steps,
+        time_step=time_step,
+    )
+    method, name, constant = integration.solver, integration.name, integration.constant_step
+    rtol, atol, time_step = integration.rtol, integration.atol, integration.time_step
+    max_steps = integration.max_steps
     n_out = int(round(duration / output_interval))
     if n_out < 1:
         raise ValueError("duration must be at least one output_interval")

@@ -37,6 +37,7 @@ from jaxtyping import Array, Float
 from vivjax._io.records import Record, read_record, validate_record
 from vivjax._model import Hydrodynamics
 from vivjax._precision import require_x64
+from vivjax._solvers.integration import Integration
 from vivjax._solvers.simulate import default_max_steps
 from vivjax.calibration._config import CalibrationConfig, CalibrationConfigError
 from vivjax.calibration._losses import (
@@ -143,10 +144,12 @@ def _solve_settings(
     ``stop_gradient_warmup`` is set and there is a warm-up (free vibration: the warm-up to
     the limit cycle outside the gradient)."""
     return SolveSettings(
-        solver=config.solver,
-        rtol=config.rtol,
-        atol=config.atol,
-        max_steps=_max_steps(config, models, datas),
+        Integration(
+            config.solver,
+            rtol=config.rtol,
+            atol=config.atol,
+            max_steps=_max_steps(config, models, datas),
+        ),
         kinematic=kinematic,
         detach_warmup=config.stop_gradient_warmup and config.warmup > 0,
     )

@@ -7,13 +7,14 @@ oscillatory runs). :func:`solve_status` tells, per run, whether a solve ran out 
 step budget (``SolveSettings.max_steps``) or failed otherwise: the solves run with
 ``throw=False``, so a failed run shows up as a non-finite loss, and this names the cause.
 
-Imports :mod:`vivjax._model`, :mod:`vivjax._physics.dynamics` and
-:mod:`vivjax._solvers.simulate`.
+Imports :mod:`vivjax._model`, :mod:`vivjax._physics.dynamics`,
+:mod:`vivjax._solvers.simulate` and :mod:`vivjax._solvers.integration`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import diffrax
 import jax
@@ -22,31 +23,88 @@ from jaxtyping import Array, Bool
 
 from vivjax._model import Model
 from vivjax._physics.dynamics import State
+from vivjax._solvers.integration import Integration, integration_of
 from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 __all__ = ["SolveSettings", "solve_states", "solve_status"]
 
 
-@dataclass(frozen=True)
+#: the time integration of :class:`SolveSettings` by default
+DEFAULT_INTEGRATION = Integration("dopri5", rtol=1e-7, atol=1e-9, max_steps=4096)
+
+
+@dataclass(frozen=True, init=False)
 class SolveSettings:
     """How runs are simulated (hashable, static under jit).
 
-    ``kinematic = True`` skips the ODE solve: valid when every degree of freedom is
-    prescribed and the lift model has no states (fixed and forced tests without a lift
-    model), where the states at each time are known in closed form. ``adjoint`` is
-    ``"checkpoint"`` (reverse mode, for gradients) or ``"forward"`` (for Jacobians).
-    ``detach_warmup = True`` integrates the warm-up (from ``t0`` to the first sample) in a
-    solve of its own and stops the gradient at its end state, so derivatives cover the
-    measurement window only (docs/theory.md, gradients through long oscillatory runs).
+    ``integration`` (:class:`~vivjax._solvers.integration.Integration`) is the time
+    integration of every solve (default ``dopri5``, ``rtol = 1e-7``, ``atol = 1e-9``,
+    ``max_steps = 4096``); its ``solver``, ``rtol``, ``atol`` and ``max_steps`` may be
+    given as keywords instead (not both) and are readable as attributes (``solver`` as
+    its name). ``kinematic = True`` skips the ODE solve: valid when every degree of
+    freedom is prescribed and the lift model has no states (fixed and forced tests
+    without a lift model), where the states at each time are known in closed form.
+    ``adjoint`` is ``"checkpoint"`` (reverse mode, for gradients) or ``"forward"`` (for
+    Jacobians). ``detach_warmup = True`` integrates the warm-up (from ``t0`` to the first
+    sample) in a solve of its own and stops the gradient at its end state, so derivatives
+    cover the measurement window only (docs/theory.md, gradients through long oscillatory
+    runs).
     """
 
-    solver: str = "dopri5"
-    rtol: float = 1e-7
-    atol: float = 1e-9
-    max_steps: int = 4096
-    kinematic: bool = False
-    adjoint: str = "checkpoint"
-    detach_warmup: bool = False
+    integration: Integration
+    kinematic: bool
+    adjoint: str
+    detach_warmup: bool
+
+    def __init__(
+        self,
+        integration: Integration | None = None,
+        *,
+        solver: str | diffrax.AbstractSolver | None = None,
+        rtol: float | None = None,
+        atol: float | None = None,
+        max_steps: int | None = None,
+        kinematic: bool = False,
+        adjoint: str = "checkpoint",
+        detach_warmup: bool = False,
+    ):
+        defaults = {
+            "solver": DEFAULT_INTEGRATION.solver,
+            "rtol": DEFAULT_INTEGRATION.rtol,
+            "atol": DEFAULT_INTEGRATION.atol,
+            "max_steps": DEFAULT_INTEGRATION.max_steps,
+        }
+        integration = integration_of(
+            integration,
+            "SolveSettings",
+            defaults,
+            solver=solver,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+        )
+        object.__setattr__(self, "integration", integration)
+        object.__setattr__(self, "kinematic", kinematic)
+        object.__setattr__(self, "adjoint", adjoint)
+        object.__setattr__(self, "detach_warmup", detach_warmup)
+
+    @property
+    def solver(self) -> str:
+        """The solver's name."""
+        return self.integration.name
+
+    @property
+    def rtol(self) -> float:
+        return self.integration.rtol
+
+    @property
+    def atol(self) -> float:
+        return self.integration.atol
+
+    @property
+    def max_steps(self) -> int:
+        """The step budget of each solve."""
+        return cast(int, self.integration.max_steps)
 
 
 def _solutions(
@@ -67,10 +125,7 @@ def _solutions(
             start,
             stop,
             at,
-            solver=settings.solver,
-            rtol=settings.rtol,
-            atol=settings.atol,
-            max_steps=settings.max_steps,
+            integration=settings.integration,
             adjoint=adjoint,
             throw=False,
         )

@@ -46,16 +46,12 @@ from vivjax._physics.dynamics import State
 from vivjax._physics.structure import joint_arc_length
 from vivjax._precision import require_x64
 from vivjax._progress import progress_bar
-from vivjax._solvers.fixed_step import FIXED_STEP_SOLVERS, rhs_term
+from vivjax._solvers.fixed_step import rhs_term
 from vivjax._solvers.imex import default_time_step as imex_time_step
-from vivjax._solvers.simulate import (
-    CONSTANT_STEP_SOLVERS,
-    default_max_steps,
-    initial_state,
-    solve_dynamics,
-)
+from vivjax._solvers.integration import Integration
+from vivjax._solvers.simulate import default_max_steps, initial_state, solve_dynamics
 from vivjax._solvers.statics import StaticsError, solve_statics
-from vivjax._solvers.verlet import stable_time_step
+from vivjax._solvers.verlet import VelocityVerlet, stable_time_step
 from vivjax.sweep._config import Sweep, apply_values
 from vivjax.sweep._responses import case_responses
 
@@ -64,16 +60,15 @@ _Tree = TypeVar("_Tree")
 
 @dataclass(frozen=True)
 class Plan:
-    """What every chunk of a sweep shares (plain data, so it travels to Dask workers)."""
+    """What every chunk of a sweep shares (hashable: a static argument of the chunk
+    function; picklable, so it travels to Dask workers)."""
 
     damped: bool
     flowing: bool
-    solver: str
-    rtol: float
-    atol: float
-    dt: float | None  # constant step (None: adaptive)
+    #: the solver and tolerances, the constant step (``time_step``; None: adaptive) and
+    #: the step cap of the whole window
+    integration: Integration
     per_output: int | None  # steps per output of verlet / imex
-    max_steps: int
     first: int  # the window's outputs: k * output_interval, k = first .. first + count - 1
     count: int
     output_interval: float
@@ -86,8 +81,25 @@ class Plan:
     def times(self) -> np.ndarray:
         return (self.first + np.arange(self.count)) * self.output_interval
 
+    @property
+    def solver(self) -> str:
+        """The solver's name (``simulation.solver``)."""
+        return self.integration.name
+
+    @property
+    def dt(self) -> float | None:
+        """The constant step (None: adaptive)."""
+        return self.integration.time_step
+
+    @property
+    def max_steps(self) -> int:
+        # cast: make_plan always sets the window's step cap
+        return cast(int, self.integration.max_steps)
+
     def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        """The plan's fields by name (``Plan(**plan.as_dict())`` is the plan; the
+        integration pickles by solver name)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
 def _signature(model):
@@ -185,8 +197,8 @@ def make_plan(sweep: Sweep, progress: bool | None = False) -> tuple[Plan, list]:
     first, count = sweep.window_outputs()
     interval = sweep.output_interval
     t_end = (first + count - 1) * interval
-    dt, per_output = st.time_step, None
-    if st.solver == "verlet" and dt is not None:
+    dt, per_output = st.integration.time_step, None
+    if isinstance(st.integration.solver, VelocityVerlet) and dt is not None:
         limits = [float(stable_time_step(m, safety=1.0)) for m in switched]
         c = int(np.argmin(limits))
         if dt > limits[c]:
@@ -196,9 +208,9 @@ def make_plan(sweep: Sweep, progress: bool | None = False) -> tuple[Plan, list]:
                 f"use at most {limits[c]:.6g} s, or solver = 'imex' for larger steps",
                 sweep.source,
             )
-    if st.solver in CONSTANT_STEP_SOLVERS:
+    if st.integration.constant_step:
         if dt is None:
-            if st.solver == "verlet":
+            if isinstance(st.integration.solver, VelocityVerlet):
                 dt = min(float(stable_time_step(m)) for m in switched)
             else:
                 dt = min(
@@ -207,9 +219,11 @@ def make_plan(sweep: Sweep, progress: bool | None = False) -> tuple[Plan, list]:
                 )
         per_output = int(np.ceil(interval / dt * (1 - 1e-12)))
         dt = interval / per_output
-    if st.max_steps is not None:
+    if st.integration.max_steps is not None:
         n_out = int(round(sweep.duration / interval))
-        max_steps = st.max_steps * math.ceil(min(n_out, first + count - 1) / st.chunk_outputs)
+        max_steps = st.integration.max_steps * math.ceil(
+            min(n_out, first + count - 1) / st.chunk_outputs
+        )
     else:
         max_steps = max(default_max_steps(m, t_end) for m in switched)
     if dt is not None:
@@ -217,12 +231,12 @@ def make_plan(sweep: Sweep, progress: bool | None = False) -> tuple[Plan, list]:
     plan = Plan(
         damped=damped,
         flowing=flowing,
-        solver=st.solver,
-        rtol=st.rtol,
-        atol=st.atol,
-        dt=None if dt is None else float(dt),
+        integration=dataclasses.replace(
+            st.integration,
+            time_step=None if dt is None else float(dt),
+            max_steps=int(max_steps),
+        ),
         per_output=per_output,
-        max_steps=int(max_steps),
         first=first,
         count=count,
         output_interval=interval,
@@ -256,7 +270,7 @@ def _fixed_step_window(model, y0: State, plan: Plan) -> State:
     rates carried across), keeping only the window's outputs: the states of
     ``integrate_fixed_step(model, y0, 0, dt, first - 1 + count, per_output)[first - 1:]``
     without storing the transient's."""
-    term, method = rhs_term(), FIXED_STEP_SOLVERS[plan.solver]()
+    term, method = rhs_term(), plan.integration.solver
     # cast: only a fixed-step plan, which has per_output, comes here (see _dynamics)
     t0, dt, k = jnp.asarray(0.0), jnp.asarray(plan.dt), cast(int, plan.per_output)
 
@@ -287,20 +301,7 @@ def _dynamics(model, y0: State, plan: Plan):
         ys = _fixed_step_window(model, y0, plan)
         ok = jnp.all(jnp.isfinite(ys.position))
     else:
-        sol = solve_dynamics(
-            model,
-            y0,
-            0.0,
-            ts[-1],
-            ts,
-            solver=plan.solver,
-            rtol=plan.rtol,
-            atol=plan.atol,
-            max_steps=plan.max_steps,
-            dt0=plan.dt,
-            constant_step=plan.dt is not None,
-            throw=False,
-        )
+        sol = solve_dynamics(model, y0, 0.0, ts[-1], ts, integration=plan.integration, throw=False)
         ys = cast(State, sol.ys)  # saved at ts, so never None
         ok = (sol.result == diffrax.RESULTS.successful) & jnp.all(jnp.isfinite(ys.position))
     return ts, ys, ok

@@ -240,7 +240,7 @@ class SweepWriter:
             base_config_format=_base_format(sweep),
             combine=sweep.combine,
             window=np.asarray(sweep.window, dtype=np.float64),
-            solver=plan.solver,
+            solver=plan.integration.name,
         )
         case_scales, coords = self._case_axes(f, sweep)
         extra = {}
