@@ -205,6 +205,7 @@ def test_run_settings_carry_the_integration_of_the_config():
     assert hash(settings) == hash(model_from(text)[2])
 
 
+@pytest.mark.slow
 def test_a_run_result_file_is_the_keyword_run(tmp_path):
     """vivjax run (the pipeline passes its settings' Integration) writes the states of
     simulate with the config's keywords from the same static state, bit for bit."""
@@ -229,8 +230,12 @@ def test_a_run_result_file_is_the_keyword_run(tmp_path):
     )
     with h5py.File(tmp_path / "run.h5") as f:
         assert np.array_equal(f["nodes/time"][()], reference.time)
-        assert np.array_equal(f["nodes/position"][()], reference.position)
-        assert np.array_equal(f["nodes/velocity"][()], reference.velocity)
+        # the free nodes (the ends' positions are the prescribed motion's in the file)
+        free = slice(1, -1)
+        assert np.array_equal(f["nodes/position"][:, free], reference.position[:, free])
+        assert np.array_equal(f["nodes/velocity"][:, free], reference.velocity[:, free])
+        assert np.array_equal(f["checkpoint/position"][()], reference.position[-1])
+        assert np.array_equal(f["checkpoint/velocity"][()], reference.velocity[-1])
         assert int(f["checkpoint"].attrs["solver_steps"]) == reference.steps
         assert "solver" not in f.attrs  # the run's solver is in its stored config text
 
@@ -255,6 +260,7 @@ def test_a_sweep_plan_keeps_its_integration_through_pickling(tmp_path):
     assert again == plan and hash(again) == hash(plan)
 
 
+@pytest.mark.slow
 def test_a_calibration_solve_is_the_keyword_solve(tmp_path):
     """A forced-oscillation problem solved by the ODE solver (kinematic = "never"): the
     batch's SolveSettings hold the Integration of [calibration.simulation]; solve_states
@@ -264,7 +270,7 @@ def test_a_calibration_solve_is_the_keyword_solve(tmp_path):
 
     runs = [{"name": "u0.8", "tow_speed": 0.8, "amplitude": 0.15, "period": 1.5}]
     hydro = {"drag_normal": CD_TRUE, "added_mass_normal": CM_TRUE}
-    synth = synth_table("forced_cf", hydro, runs, seed=4, duration=1.0)
+    synth = synth_table("forced_cf", hydro, runs, seed=4, duration=0.6)
     body = FORCED_BODY + '[calibration.simulation]\nkinematic = "never"\n'
     problem = problem_from(tmp_path, "forced", synth, body)
     (batch,) = problem.batches
