@@ -38,6 +38,7 @@ __all__ = [
     "simulate_flexible_channels",
     "simulate_flexible_observations",
     "strain_statistics",
+    "inline_statistics",
     "tracking_statistics",
     "with_flexible_measured",
 ]
@@ -52,7 +53,12 @@ FLEXIBLE_TERMS: tuple[str, ...] = (
     "rms_strain",
     "rms_displacement",
     "mean_deflection",
+    "rms_amplitude_il",
 )
+#: the in-line acceleration term, the one term whose part of the residual vector a run
+#: carries only when the config weights it (``FlexibleRunData.rms_il`` has no entries
+#: otherwise: the residuals of fits without it stay as they are)
+INLINE_TERM = "rms_amplitude_il"
 _N_PSD = 64
 
 
@@ -82,7 +88,10 @@ class FlexibleRunData(eqx.Module):
     (targets, nodes) interpolation to the targets (one blind target without targets),
     ``measured_track_cf`` / ``measured_track_il`` (nt, targets) m, ``valid_track_cf`` /
     ``valid_track_il`` as ``valid_cf``, ``rms_track`` (targets,) the measured cross-flow
-    RMS, ``mean_track`` (targets,) the measured mean in-line displacement.
+    RMS, ``mean_track`` (targets,) the measured mean in-line displacement. In-line
+    accelerations: ``valid_il`` (nt, sensors) as ``valid_cf`` for ``measured_il``;
+    ``rms_il`` (sensors,) the measured in-line RMS when the config weights
+    ``rms_amplitude_il``, else (0,): the run's residual vector then has no in-line part.
     """
 
     ts: Float[Array, " time"]
@@ -116,6 +125,8 @@ class FlexibleRunData(eqx.Module):
     valid_track_il: Float[Array, "time targets"]
     rms_track: Float[Array, " targets"]
     mean_track: Float[Array, " targets"]
+    valid_il: Float[Array, "time sensors"]
+    rms_il: Float[Array, " inline"]
 
 
 def _power(x, mask, ts, grid):
@@ -161,6 +172,12 @@ def tracking_statistics(
     n = jnp.maximum(jnp.sum(valid, axis=0), 1.0)
     mean = jnp.sum(jnp.where(valid > 0, track_il, 0.0), axis=0) / n
     return rms, mean
+
+
+def inline_statistics(il, data: FlexibleRunData) -> Float[Array, " sensors"]:
+    """RMS (sensors,) about the mean of an in-line acceleration record (time, sensors) over
+    its valid samples (``data.valid_il``)."""
+    return _masked_rms(il, data.mask[:, None] * data.valid_il)
 
 
 def flexible_statistics(
@@ -216,7 +233,8 @@ def make_flexible_run_data(
     target_on=None,
 ) -> FlexibleRunData:
     """The measured side of a flexible-riser run (see :func:`make_run_data` for `window`,
-    `max_samples`, `warmup`, `nt`, `weights`). `f_low` > 0: modal amplitudes of
+    `max_samples`, `warmup`, `nt`, `weights`; a positive weight of ``rms_amplitude_il``
+    gives the run its in-line part, see :class:`FlexibleRunData`). `f_low` > 0: modal amplitudes of
     displacement (double integration above `f_low` Hz); 0: of acceleration. `gauges`: the
     strain gauges of the record (:func:`~vivjax.calibration._setups.gauge_operator`), for
     ``strain``; `target_weights` (targets, nodes) interpolation to the optical-tracking
@@ -259,7 +277,9 @@ def make_flexible_run_data(
     valid_cf = validity(run.acceleration_cf, (nt, ns), sensor_on)
     valid_strain = validity(run.strain, (nt, ng), gauge_on)
     cf = np.nan_to_num(padded(run.acceleration_cf, (nt, ns))) * valid_cf
-    il = np.nan_to_num(padded(run.acceleration_il, (nt, ns)))
+    valid_il = validity(run.acceleration_il, (nt, ns), sensor_on)
+    il = np.nan_to_num(padded(run.acceleration_il, (nt, ns))) * valid_il
+    inline = weights.get(INLINE_TERM, 0.0) > 0
     tension = padded(run.axial_tension, (nt,))
     strain = np.nan_to_num(padded(run.strain, (nt, ng))) * valid_strain
     valid_tcf = validity(run.tracking_cf, (nt, nk), target_on)
@@ -304,6 +324,8 @@ def make_flexible_run_data(
         valid_track_il=jnp.asarray(valid_til),
         rms_track=jnp.zeros(nk),
         mean_track=jnp.zeros(nk),
+        valid_il=jnp.asarray(valid_il),
+        rms_il=jnp.zeros(ns if inline else 0),
     )
     rms, freq, modal, psd, mean_tension = (
         np.asarray(a) for a in flexible_statistics(data.measured_cf, data.measured_tension, data)
@@ -313,6 +335,7 @@ def make_flexible_run_data(
         np.asarray(a)
         for a in tracking_statistics(data.measured_track_cf, data.measured_track_il, data)
     )
+    rms_il = np.asarray(inline_statistics(data.measured_il, data)) if inline else np.zeros(0)
     needs = {
         "rms_amplitude": float(np.any(rms > 0)),
         "frequency": float(has_power),
@@ -322,9 +345,10 @@ def make_flexible_run_data(
         "rms_strain": float(np.any(rms_strain > 0)),
         "rms_displacement": float(np.any(rms_track > 0)),
         "mean_deflection": float(np.any(np.abs(mean_track) > 0)),
+        INLINE_TERM: float(np.any(rms_il > 0)),
     }
     w = np.array([weights.get(term, 0.0) * needs[term] for term in FLEXIBLE_TERMS])
-    values = (w, rms, freq, modal, psd, mean_tension, rms_strain, rms_track, mean_track)
+    values = (w, rms, freq, modal, psd, mean_tension, rms_strain, rms_track, mean_track, rms_il)
     return eqx.tree_at(
         lambda d: (
             d.weights,
@@ -336,6 +360,7 @@ def make_flexible_run_data(
             d.rms_strain,
             d.rms_track,
             d.mean_track,
+            d.rms_il,
         ),
         data,
         tuple(jnp.asarray(a) for a in values),
@@ -368,7 +393,7 @@ def flexible_run_residuals(
     model: Model, data: FlexibleRunData, settings: SolveSettings
 ) -> Float[Array, " residuals"]:
     """The residual vector of one flexible-riser run (sensors + 1 + modes + 64 + 1 +
-    gauges).
+    gauges + 2 targets, and + sensors with the in-line term).
 
     ``rms_amplitude``: per sensor ``(rms_sim - rms_meas) / (mean rms_meas sqrt(sensors))``
     (mean and count over the sensors that are not left out); ``frequency``: relative error;
@@ -377,7 +402,9 @@ def flexible_run_residuals(
     distance); ``mean_tension``: relative error; ``rms_strain``: per gauge as
     ``rms_amplitude``, of the bending strain; ``rms_displacement``: per tracking target as
     ``rms_amplitude``, of ``tracking_cf``; ``mean_deflection``: per target
-    ``(mean_sim - mean_meas) / (mean |mean_meas| sqrt(targets))`` of ``tracking_il``.
+    ``(mean_sim - mean_meas) / (mean |mean_meas| sqrt(targets))`` of ``tracking_il``;
+    ``rms_amplitude_il``: per sensor as ``rms_amplitude``, of ``acceleration_il`` (mean and
+    count over the sensors with in-line samples), only where the config weights it.
     """
     obs = simulate_flexible_channels(model, data, settings)
     return flexible_observation_residuals(
@@ -386,6 +413,7 @@ def flexible_run_residuals(
         data,
         strain=obs["strain"],
         tracking=(obs["tracking_cf"], obs["tracking_il"]),
+        inline=obs["acceleration_il"],
     )
 
 
@@ -404,12 +432,15 @@ def flexible_observation_residuals(
     reference: FlexibleRunData | None = None,
     strain=None,
     tracking=None,
+    inline=None,
 ) -> Float[Array, " residuals"]:
     """The residual vector of one flexible-riser run from its simulated cross-flow
     accelerations ``cf`` (nt, sensors), tension (nt,) and bending strain ``strain`` (nt,
     gauges; None: the ``rms_strain`` part is zero) and tracking ``(cf, il)`` (each (nt,
-    targets); None: the tracking parts are zero): the measured statistics of
-    ``reference`` (default ``data``), the weights and normalisation of ``data``."""
+    targets); None: the tracking parts are zero) and in-line accelerations ``inline`` (nt,
+    sensors; None: the ``rms_amplitude_il`` part is zero; a run without that part, see
+    :class:`FlexibleRunData`, ignores it): the measured statistics of ``reference``
+    (default ``data``), the weights and normalisation of ``data``."""
     ref = data if reference is None else reference
     rms, freq, modal, psd, mean_tension = flexible_statistics(cf, tension, data)
     w = jnp.sqrt(data.weights)
@@ -446,16 +477,30 @@ def flexible_observation_residuals(
         track_rms_res,
         track_mean_res,
     ]
+    if data.rms_il.shape[-1] > 0:  # static: only a config that weights the in-line term
+        if inline is None:
+            parts.append(jnp.zeros_like(data.rms_il))
+        else:
+            on_il = (jnp.sum(data.valid_il, axis=0) > 0).astype(data.rms_il.dtype)
+            parts.append(
+                w[8]
+                * scaled(
+                    inline_statistics(inline, data),
+                    ref.rms_il,
+                    _per_point_scale(data.rms_il, on_il),
+                )
+            )
     return jnp.concatenate(parts)
 
 
 def with_flexible_measured(
-    data: FlexibleRunData, cf, tension, strain=None, tracking=None
+    data: FlexibleRunData, cf, tension, strain=None, tracking=None, inline=None
 ) -> FlexibleRunData:
     """``data`` with other measured cross-flow accelerations ``cf`` (nt, sensors) and
-    tension (nt,), and where given other measured bending strain ``strain`` (nt, gauges)
-    and tracking ``(cf, il)`` (each (nt, targets)), and the measured statistics recomputed
-    from them (over ``data``'s masks: masked samples stay out)."""
+    tension (nt,), and where given other measured bending strain ``strain`` (nt, gauges),
+    tracking ``(cf, il)`` (each (nt, targets)) and in-line accelerations ``inline`` (nt,
+    sensors), and the measured statistics recomputed from them (over ``data``'s masks:
+    masked samples stay out)."""
     rms, freq, modal, psd, mean_tension = flexible_statistics(cf, tension, data)
     out = eqx.tree_at(
         lambda d: (
@@ -483,4 +528,7 @@ def with_flexible_measured(
             out,
             (tracking[0], tracking[1], rms_track, mean_track),
         )
+    if inline is not None:
+        rms_il = inline_statistics(inline, data) if data.rms_il.shape[-1] > 0 else data.rms_il
+        out = eqx.tree_at(lambda d: (d.measured_il, d.rms_il), out, (inline, rms_il))
     return out

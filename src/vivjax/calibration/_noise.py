@@ -13,8 +13,9 @@ values with what the measurement noise alone would leave:
    column with missing samples, NaN, its finite ones). Rigid-cylinder runs: the channels
    of :data:`~vivjax.calibration._setups.CHANNELS` they measure. Flexible-riser runs:
    :data:`FLEXIBLE_NOISE_CHANNELS`, the cross-flow accelerations, the tension, the
-   bending strain and the cross-flow and in-line tracking (the in-line accelerations
-   enter no flexible term).
+   bending strain, the cross-flow and in-line tracking and, where the config weights
+   ``rms_amplitude_il``, the in-line accelerations. :attr:`NoiseCheck.noise_levels` and
+   :attr:`NoiseCheck.noise_sources` hold each level and where it came from.
 2. The residuals the noise alone gives, by Monte Carlo: with the simulated observations
    held at the fitted values, the measured series are perturbed by independent Gaussian
    noise of those standard deviations (``draws`` draws, a fixed seed), the measured
@@ -22,7 +23,8 @@ values with what the measurement noise alone would leave:
    ``E_noise = mean_k sum (r(m + e_k) - r(m))^2``. Only samples that enter the loss are
    perturbed (padding, missing samples and left-out sensors stay masked). For the
    ``time_series`` term this is ``sum_c sigma_c^2 / RMS_c^2`` exactly in expectation.
-   For a per-point RMS term (accelerations, strain, cross-flow tracking) each point of
+   For a per-point RMS term (cross-flow and in-line accelerations, strain, cross-flow
+   tracking) each point of
    n valid samples contributes ``sigma^2 / n + (sigma^2 (n - 1) / n / (2 RMS))^2``
    (the scatter of the RMS and the square of its bias, to O(sigma^2 / RMS^2) relative)
    over the term's normalisation squared; for a mean (tension, in-line deflection)
@@ -56,7 +58,7 @@ Imports :mod:`vivjax.calibration._losses` and :mod:`vivjax.calibration._problem`
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import equinox as eqx
 import jax
@@ -84,18 +86,23 @@ NOISE_FACTOR = 1.5
 WARNING = "the model does not explain the data: the error bars bound only the noise"
 _DRAWS = 16
 #: the channels of a flexible-riser run that its loss terms use, in the order of the noise
-#: levels of :func:`_run_sigmas` (``acceleration_il`` enters no flexible term)
+#: levels of :func:`_run_sigmas` (``acceleration_il`` only with the ``rms_amplitude_il``
+#: term: a run without it has no level of that channel, and no source)
 FLEXIBLE_NOISE_CHANNELS: tuple[str, ...] = (
     "acceleration_cf",
     "axial_tension",
     "strain",
     "tracking_cf",
     "tracking_il",
+    "acceleration_il",
 )
 #: ``fold_in`` datum of the key of the strain and tracking noise of a draw: the cross-flow
 #: and tension noise keep the two keys ``split`` gives (the draws of records without strain
 #: or tracking are those of the cross-flow and tension check alone)
 _EXTRA_CHANNELS = 0x6E6F6973
+#: ``fold_in`` datum of the key of the in-line acceleration noise of a draw (the draws of
+#: the other channels stay those of a run without the in-line term)
+_INLINE_CHANNEL = 0x696E6C69
 
 
 def estimate_noise_std(signal) -> np.ndarray:
@@ -118,7 +125,11 @@ class NoiseCheck:
     ``run_ratios`` per run (record path, run name) -> rho of that run, ``noise_sources``
     per run and channel: ``"record"`` (``noise_std``) or ``"estimated"``, ``message``
     (one line), ``residual_sum_squares`` (sum r^2) and ``noise_sum_squares`` (E_noise),
-    over all runs, of which ``ratio`` is the square root of the quotient."""
+    over all runs, of which ``ratio`` is the square root of the quotient;
+    ``noise_levels`` per run and channel (the keys of ``noise_sources``) the standard
+    deviation used, in the channel's units: () for a rigid-cylinder channel and the
+    tension, (sensors,), (gauges,) or (targets,) for a per-point channel, in record order
+    (0 for a point without samples)."""
 
     ratio: float
     factor: float
@@ -128,6 +139,7 @@ class NoiseCheck:
     message: str
     residual_sum_squares: float = float("nan")
     noise_sum_squares: float = float("nan")
+    noise_levels: dict = field(default_factory=dict)
 
 
 def _window_index(time: np.ndarray, window) -> np.ndarray:
@@ -150,63 +162,77 @@ def _estimate(x) -> np.ndarray:
     return np.array([float(_estimate(x[:, j])) for j in range(x.shape[1])])
 
 
-def _sigma(run, name: str, index: np.ndarray, sources: dict):
-    """The noise std of a channel of ``run`` (record attribute, else estimated)."""
+def _sigma(run, name: str, index: np.ndarray, sources: dict, levels: dict, shape=()):
+    """The noise std of a channel of ``run`` (record attribute, else estimated), broadcast
+    to ``shape``; its source into ``sources`` and its value into ``levels``."""
     noise = run.noise_std or {}
     if name in noise:
         sources[name] = "record"
-        return np.asarray(noise[name], dtype=np.float64)
-    sources[name] = "estimated"
-    return _estimate(np.asarray(getattr(run, name))[index])
+        value = np.asarray(noise[name], dtype=np.float64)
+    else:
+        sources[name] = "estimated"
+        value = _estimate(np.asarray(getattr(run, name))[index])
+    if value.size == 1:  # one level for every point (or a channel of one value)
+        value = value.reshape(())
+    levels[name] = np.broadcast_to(value, shape).astype(np.float64)
+    return levels[name]
 
 
-def _points(run, name: str, index: np.ndarray, sources: dict, count: int) -> np.ndarray:
+def _points(run, name: str, index: np.ndarray, sources: dict, levels: dict, count: int):
     """The noise std (count,) of a per-point channel of a flexible run; zeros when the run
     does not measure it (its samples are masked: nothing to perturb)."""
     if getattr(run, name) is None:
         return np.zeros(count)
-    return np.broadcast_to(_sigma(run, name, index, sources), (count,)).astype(np.float64)
+    return _sigma(run, name, index, sources, levels, (count,))
 
 
 def _run_sigmas(problem: CalibrationProblem, record, names, flexible):
-    """Per run: the noise std of each channel used by the loss, and the sources.
-    ``flexible``: None for a rigid-cylinder batch, else the batch's FlexibleRunData (its
-    sensor, gauge and target counts); a flexible run's levels are a tuple in the order of
-    :data:`FLEXIBLE_NOISE_CHANNELS`."""
+    """Per run: the noise std of each channel used by the loss, the sources and the levels
+    by channel (:attr:`NoiseCheck.noise_levels`). ``flexible``: None for a rigid-cylinder
+    batch, else the batch's FlexibleRunData (its sensor, gauge and target counts and
+    whether it has the in-line term); a flexible run's levels are a tuple in the order of
+    :data:`FLEXIBLE_NOISE_CHANNELS` (the in-line one (0,) without the in-line term)."""
     sigmas: list = []
     sources: dict[str, dict] = {}
+    levels: dict[str, dict] = {}
     runs = {r.name: r for r in record.runs}
     for name in names:
         run = runs[name]
         index = _window_index(np.asarray(run.time), run_window(problem.config, run)[0])
         src: dict = {}
+        lev: dict = {}
         if flexible is not None:
             ns = run.acceleration_cf.shape[1]
-            cf = _points(run, "acceleration_cf", index, src, ns)
+            cf = _points(run, "acceleration_cf", index, src, lev, ns)
             tension = (
-                _sigma(run, "axial_tension", index, src)
+                _sigma(run, "axial_tension", index, src, lev)
                 if run.axial_tension is not None
                 else np.zeros(())
             )
             ng = flexible.measured_strain.shape[-1]
             nk = flexible.measured_track_cf.shape[-1]
+            inline = np.zeros(0)
+            if flexible.rms_il.shape[-1] > 0:
+                inline = _points(run, "acceleration_il", index, src, lev, ns)
             sigmas.append(
                 (
                     cf,
                     np.asarray(tension).reshape(()),
-                    _points(run, "strain", index, src, ng),
-                    _points(run, "tracking_cf", index, src, nk),
-                    _points(run, "tracking_il", index, src, nk),
+                    _points(run, "strain", index, src, lev, ng),
+                    _points(run, "tracking_cf", index, src, lev, nk),
+                    _points(run, "tracking_il", index, src, lev, nk),
+                    inline,
                 )
             )
         else:
             s = np.zeros(len(CHANNELS))
             for i, channel in enumerate(CHANNELS):
                 if getattr(run, channel) is not None:
-                    s[i] = float(np.asarray(_sigma(run, channel, index, src)).reshape(()))
+                    s[i] = float(_sigma(run, channel, index, src, lev))
             sigmas.append(s)
         sources[name] = src
-    return sigmas, sources
+        levels[name] = lev
+    return sigmas, sources, levels
 
 
 def noise_check(
@@ -225,17 +251,18 @@ def noise_check(
     lift = params.lift_fields(vals)
     key = jax.random.PRNGKey(seed)
     total_r2 = total_noise = 0.0
-    run_ratios, noise_sources = {}, {}
+    run_ratios, noise_sources, noise_levels = {}, {}, {}
     records = {str(p): rec for p, rec in zip(problem.config.records, problem.records, strict=True)}
     for batch, names, path in zip(
         problem.batches, problem.run_names, problem.batch_records, strict=True
     ):
         flexible = isinstance(batch.data, FlexibleRunData)
-        sigmas, sources = _run_sigmas(
+        sigmas, sources, levels = _run_sigmas(
             problem, records[str(path)], names, batch.data if flexible else None
         )
         for name in names:
             noise_sources[(str(path), name)] = sources[name]
+            noise_levels[(str(path), name)] = levels[name]
         key, sub = jax.random.split(key)
         if flexible:
             sig = tuple(
@@ -265,6 +292,7 @@ def noise_check(
         message,
         residual_sum_squares=float(total_r2),
         noise_sum_squares=float(total_noise),
+        noise_levels=noise_levels,
     )
 
 
@@ -307,16 +335,20 @@ def _flexible_draws(hydro, lift, batch, sigma, key, draws: int):
 def _flexible_changes(obs: dict, data: FlexibleRunData, sigma, key, draws: int):
     """The residuals (m,) of one flexible run at the simulated channels ``obs``
     (:func:`~vivjax.calibration._losses.simulate_flexible_channels`) and their changes
-    (draws, m) when the measured cross-flow accelerations, tension, strain and tracking
-    are perturbed by independent Gaussian noise of the levels ``sigma`` (a tuple in the
-    order of :data:`FLEXIBLE_NOISE_CHANNELS`). Only samples that enter the loss are
-    perturbed: masked ones (padding, NaN in the record, left-out sensors) stay as they
-    are."""
-    s_cf, s_t, s_strain, s_tcf, s_til = sigma
+    (draws, m) when the measured cross-flow accelerations, tension, strain, tracking and,
+    with the in-line term, in-line accelerations are perturbed by independent Gaussian
+    noise of the levels ``sigma`` (a tuple in the order of
+    :data:`FLEXIBLE_NOISE_CHANNELS`). Only samples that enter the loss are perturbed:
+    masked ones (padding, NaN in the record, left-out sensors) stay as they are."""
+    s_cf, s_t, s_strain, s_tcf, s_til, s_il = sigma
     cf, tension = obs["acceleration_cf"], obs["axial_tension"]
     strain, tracking = obs["strain"], (obs["tracking_cf"], obs["tracking_il"])
-    r0 = flexible_observation_residuals(cf, tension, data, strain=strain, tracking=tracking)
+    inline = obs["acceleration_il"]
+    r0 = flexible_observation_residuals(
+        cf, tension, data, strain=strain, tracking=tracking, inline=inline
+    )
     mask = data.mask[:, None]
+    with_inline = data.rms_il.shape[-1] > 0  # static
 
     def change(kk):
         k1, k2 = jax.random.split(kk)
@@ -330,14 +362,21 @@ def _flexible_changes(obs: dict, data: FlexibleRunData, sigma, key, draws: int):
         e_st = noise(k3, data.measured_strain, s_strain, mask * data.valid_strain)
         e_tcf = noise(k4, data.measured_track_cf, s_tcf, mask * data.valid_track_cf)
         e_til = noise(k5, data.measured_track_il, s_til, mask * data.valid_track_il)
+        measured_il = None
+        if with_inline:
+            k6 = jax.random.fold_in(kk, _INLINE_CHANNEL)
+            measured_il = data.measured_il + noise(k6, data.measured_il, s_il, mask * data.valid_il)
         ref = with_flexible_measured(
             data,
             data.measured_cf + e_cf,
             data.measured_tension + e_t,
             strain=data.measured_strain + e_st,
             tracking=(data.measured_track_cf + e_tcf, data.measured_track_il + e_til),
+            inline=measured_il,
         )
-        r = flexible_observation_residuals(cf, tension, data, ref, strain=strain, tracking=tracking)
+        r = flexible_observation_residuals(
+            cf, tension, data, ref, strain=strain, tracking=tracking, inline=inline
+        )
         return r - r0
 
     return r0, jax.vmap(change)(jax.random.split(key, draws))

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 import numpy as np
 from matplotlib.figure import Figure
 
+from vivjax._io.record_rules import _MEASURED
 from vivjax._io.tables import save_tables
 from vivjax._physics.coefficients import CoefficientTable
 from vivjax.calibration._bootstrap import Bootstrap
@@ -115,7 +116,9 @@ def write_fit(
     line each, empty when none). With a ``noise`` check
     (:func:`~vivjax.calibration._noise.noise_check`) also the attributes
     ``model_explains_data`` (1 or 0), ``residual_noise_ratio`` and ``noise_factor``, and
-    ``noise_warning`` (the warning text, empty when the residuals are noise). With a
+    ``noise_warning`` (the warning text, empty when the residuals are noise), and the
+    group ``/fit/noise`` (:func:`_write_noise`: per run its rho and the noise level of
+    each channel the check used, with its source). With a
     ``bootstrap`` (:func:`~vivjax.calibration._bootstrap.bootstrap_uncertainty`, whose
     covariance is then ``result.covariance``) also ``/fit/bootstrap_values`` (refits,
     free entries) and the attributes ``uncertainty_method = "bootstrap"`` and
@@ -195,11 +198,35 @@ def write_fit(
                 g.attrs["residual_noise_ratio"] = noise.ratio
                 g.attrs["noise_factor"] = noise.factor
                 g.attrs["noise_warning"] = "" if noise.explained else WARNING
+                _write_noise(g, noise)
             g.attrs["config"] = problem.config.text
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _write_noise(fit: h5py.Group, noise: NoiseCheck) -> None:
+    """``/fit/noise``: one group ``run_<i>`` per run of the check (in the problem's order,
+    i from 0) with the attributes ``record`` (the record's path), ``run`` (the run's name)
+    and ``residual_noise_ratio`` (rho of the run), and one dataset per channel whose
+    noise the check used (:attr:`NoiseCheck.noise_levels`): the noise standard deviation,
+    () or one per sensor, gauge or target in record order, with ``units`` (the channel's),
+    ``long_name`` and ``source`` (``record``: the record's ``noise_std``; ``estimated``:
+    from the samples in the run's window)."""
+    group = fit.create_group("noise")
+    group.attrs["residual_sum_squares"] = noise.residual_sum_squares
+    group.attrs["noise_sum_squares"] = noise.noise_sum_squares
+    for i, key in enumerate(noise.run_ratios):
+        run = group.create_group(f"run_{i}")
+        run.attrs["record"] = key[0]
+        run.attrs["run"] = key[1]
+        run.attrs["residual_noise_ratio"] = noise.run_ratios[key]
+        for channel, level in noise.noise_levels.get(key, {}).items():
+            ds = run.create_dataset(channel, data=np.asarray(level, dtype=np.float64))
+            ds.attrs["units"] = _MEASURED[channel][0]
+            ds.attrs["long_name"] = f"noise standard deviation of the {_MEASURED[channel][3]}"
+            ds.attrs["source"] = noise.noise_sources[key][channel]
 
 
 def _dimensionless(group: h5py.Group, name: str, data, long_name: str) -> h5py.Dataset:

@@ -369,6 +369,7 @@ def _flexible_batch(config: CalibrationConfig, record: Record, runs, weights):
         max(n_gauges, 1),
         max(n_targets, 1),
         max(n_targets, 1),
+        sensors.size,
     )
     count = sum(int(np.dot(np.asarray(d.weights) > 0, sizes)) for d in datas)
     for note, d in zip(run_notes, datas, strict=True):
