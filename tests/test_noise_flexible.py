@@ -1,6 +1,7 @@
 """The noise check of flexible-riser runs: every channel the flexible loss uses is perturbed.
 
-- closed forms of E_noise for the RMS terms (accelerations, strain, tracking) and the mean
+- closed forms of E_noise for the RMS terms (cross-flow and in-line accelerations, strain,
+  tracking) and the mean
   terms (tension, in-line deflection) on a run with missing samples, by Monte Carlo over
   the measured side alone (no simulation);
 - a run without strain and tracking gets the draws of the cross-flow and tension check;
@@ -60,10 +61,13 @@ def _field(points, a1, a2, t, offset=0.0):
 
 
 def _run_and_data():
-    """A measured run with every flexible channel (NaN holes in one accelerometer, one
-    gauge and one target), its FlexibleRunData with all terms on, and a 'simulated' side."""
+    """A measured run with every flexible channel (NaN holes in one accelerometer of each
+    direction, one gauge and one target), its FlexibleRunData with all terms on, and a
+    'simulated' side."""
     t = np.arange(NT) * DT
     acc = _field(SENSORS, 1.0, 0.4, t)
+    acc_il = _field(SENSORS, 0.3, 0.2, 2.0 * t)  # twice the frequencies
+    acc_il[120:150, 5] = np.nan
     strain = _field(GAUGES, 2e-5, 1e-5, t)
     track_cf = _field(TARGETS, 0.02, 0.008, t)
     track_il = _field(TARGETS, 0.004, 0.002, t, offset=0.05 * np.sin(np.pi * TARGETS / L))
@@ -77,6 +81,7 @@ def _run_and_data():
         t,
         tow_speed=0.5,
         acceleration_cf=acc,
+        acceleration_il=acc_il,
         axial_tension=tension,
         strain=strain,
         tracking_cf=track_cf,
@@ -115,6 +120,7 @@ def _run_and_data():
         "strain": jnp.asarray(_field(GAUGES, 2.2e-5, 0.8e-5, t)),
         "tracking_cf": jnp.asarray(_field(TARGETS, 0.021, 0.007, t)),
         "tracking_il": jnp.asarray(np.nan_to_num(track_il) * 1.05),
+        "acceleration_il": jnp.asarray(_field(SENSORS, 0.32, 0.18, 2.0 * t)),
     }
     return run, data, obs
 
@@ -139,6 +145,7 @@ def _slices(data):
         data.rms_strain.size,
         data.rms_track.size,
         data.rms_track.size,
+        data.rms_il.size,
     ]
     edges = np.cumsum([0, *sizes])
     return {t: slice(a, b) for t, a, b in zip(FLEXIBLE_TERMS, edges[:-1], edges[1:], strict=True)}
@@ -153,9 +160,9 @@ def _rms_closed_form(sigma, rms, count):
 
 def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
     """E_noise of each term, from 4000 draws, against its closed form: the RMS terms
-    (accelerations, strain, tracking_cf) per point sigma^2 / n plus the squared bias,
-    over the squared normalisation (mean RMS sqrt(points))^2; the means (tension,
-    tracking_il) sigma^2 / n over theirs, exact. n is each point's own count of valid
+    (cross-flow and in-line accelerations, strain, tracking_cf) per point sigma^2 / n plus
+    the squared bias, over the squared normalisation (mean RMS sqrt(points))^2; the means
+    (tension, tracking_il) sigma^2 / n over theirs, exact. n is each point's own count of valid
     samples (NaN holes). Monte-Carlo scatter of E: at most sqrt(2 / 4000) = 2.2 %."""
     _, data, obs = flexible_run
     fields = (f.name for f in dataclasses.fields(data) if f.name != "gauges")
@@ -165,6 +172,7 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
         "strain": d["valid_strain"].sum(0),
         "tcf": d["valid_track_cf"].sum(0),
         "til": d["valid_track_il"].sum(0),
+        "il": d["valid_il"].sum(0),
     }
     sigma = (
         REL * d["rms"],
@@ -172,6 +180,7 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
         REL * d["rms_strain"],
         REL * d["rms_track"],
         np.full(TARGETS.size, REL * 0.05),
+        REL * d["rms_il"],
     )
     draws = DRAWS
     _, dr = _changes(obs, data, tuple(jnp.asarray(s) for s in sigma), jax.random.PRNGKey(1), draws)
@@ -190,6 +199,8 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
         "rms_displacement": np.sum(_rms_closed_form(sigma[3], d["rms_track"], n["tcf"]))
         / scale(d["rms_track"]) ** 2,
         "mean_deflection": np.sum(sigma[4] ** 2 / n["til"]) / scale(np.abs(d["mean_track"])) ** 2,
+        "rms_amplitude_il": np.sum(_rms_closed_form(sigma[5], d["rms_il"], n["il"]))
+        / scale(d["rms_il"]) ** 2,
     }
     for term, value in expected.items():
         got = float(np.sum(e[parts[term]]))
@@ -214,11 +225,12 @@ def test_noise_of_every_flexible_channel_matches_the_closed_forms(flexible_run):
 def test_without_strain_and_tracking_noise_the_cross_flow_and_tension_draws_stay(
     flexible_run,
 ):
-    """Strain and tracking noise come from a key of their own: the cross-flow and tension
-    noise of each draw are those of the two keys split from it, as in a check of those two
-    channels alone (a record without strain or tracking gets its former draws)."""
+    """Strain, tracking and in-line acceleration noise come from keys of their own: the
+    cross-flow and tension noise of each draw are those of the two keys split from it, as
+    in a check of those two channels alone (a record without strain or tracking, a fit
+    without the in-line term, gets its former draws)."""
     _, data, obs = flexible_run
-    sigma = (0.01 * np.asarray(data.rms), np.asarray(0.5), *(np.zeros(n) for n in (5, 3, 3)))
+    sigma = (0.01 * np.asarray(data.rms), np.asarray(0.5), *(np.zeros(n) for n in (5, 3, 3, 8)))
     sigma = tuple(jnp.asarray(s) for s in sigma)
     key = jax.random.PRNGKey(7)
     _, dr = _changes(obs, data, sigma, key, DRAWS)
@@ -226,15 +238,17 @@ def test_without_strain_and_tracking_noise_the_cross_flow_and_tension_draws_stay
     @jax.jit
     def two_channel_draws(obs, data, s_cf, s_t, key):
         strain, tracking = obs["strain"], (obs["tracking_cf"], obs["tracking_il"])
-        cf, tension = obs["acceleration_cf"], obs["axial_tension"]
-        r0 = flexible_observation_residuals(cf, tension, data, strain=strain, tracking=tracking)
+        cf, tension, il = obs["acceleration_cf"], obs["axial_tension"], obs["acceleration_il"]
+        r0 = flexible_observation_residuals(
+            cf, tension, data, strain=strain, tracking=tracking, inline=il
+        )
 
         def change(kk):
             k1, k2 = jax.random.split(kk)
             e_cf = jax.random.normal(k1, data.measured_cf.shape) * s_cf * data.mask[:, None]
             e_t = jax.random.normal(k2, data.measured_tension.shape) * s_t * data.mask
             ref = with_flexible_measured(data, data.measured_cf + e_cf, data.measured_tension + e_t)
-            r = flexible_observation_residuals(cf, tension, data, ref, strain, tracking)
+            r = flexible_observation_residuals(cf, tension, data, ref, strain, tracking, il)
             return r - r0
 
         return jax.vmap(change)(jax.random.split(key, DRAWS))
@@ -316,7 +330,8 @@ def test_strain_and_tracking_twin_is_noise_and_another_cd_is_not(tmp_path):
     truth = {"lift": np.array([0.6])}
     check = noise_check(build_problem(_config(path, tmp_path)), truth)
     sources = check.noise_sources[(str(path), "u0.5")]
-    assert sources == {name: "record" for name in FLEXIBLE_NOISE_CHANNELS}
+    # the in-line accelerations are neither measured nor used here
+    assert sources == {name: "record" for name in FLEXIBLE_NOISE_CHANNELS[:-1]}
     assert 0.7 <= check.ratio <= 1.3 and check.explained, check.ratio
 
     bare = tmp_path / "bare.h5"  # no noise_std: every level estimated from the record
@@ -324,7 +339,7 @@ def test_strain_and_tracking_twin_is_noise_and_another_cd_is_not(tmp_path):
     write_record(bare, dataclasses.replace(record, runs=runs))
     estimated = noise_check(build_problem(_config(bare, tmp_path)), truth)
     assert set(estimated.noise_sources[(str(bare), "u0.6")].values()) == {"estimated"}
-    assert estimated.noise_sources[(str(bare), "u0.6")].keys() == set(FLEXIBLE_NOISE_CHANNELS)
+    assert estimated.noise_sources[(str(bare), "u0.6")].keys() == set(FLEXIBLE_NOISE_CHANNELS[:-1])
     # levels from 76 samples (about 19 ordinates each: 1.4 / sqrt(19) = 32 % in variance
     # per column) and, in the faster run, response power above half the Nyquist frequency
     # at some accelerometers (an estimate on the high side): no warning all the same
