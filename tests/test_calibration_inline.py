@@ -1,11 +1,13 @@
-"""The in-line acceleration term ``rms_amplitude_il`` of flexible-riser runs, on a twin.
+"""The in-line acceleration term ``rms_amplitude_il`` of flexible-riser runs.
 
-A tiny riser (8 segments, 8 biaxial accelerometers, one 3 s tow at 0.5 m/s, 2 % noise of
-each channel's RMS, stated in the record) is synthesised once; the loss uses the in-line
-term alone and fits CD, which sets the in-line response (the drag of the relative flow,
-whose magnitude the cross-flow motion modulates at twice the shedding frequency). The
-twin is slow: the riser is simulated (one loss-and-gradient compile, one forward solve,
-the noise check's solve).
+Fast, on a measured side made of standing waves (no simulation): NaN samples and a
+left-out sensor are masked, the term's normalisation is that of ``rms_amplitude``, its
+gradient matches central differences, and a run whose config does not weight the term has
+no in-line part. Slow, on a twin: a tiny riser (8 segments, 8 biaxial accelerometers, one
+3 s tow at 0.5 m/s, 2 % noise of each channel's RMS, stated in the record) synthesised
+once; the loss uses the in-line term alone, which CD sets (the drag of the relative flow,
+whose magnitude the cross-flow motion modulates at twice the shedding frequency): one
+loss-and-gradient compile, one forward solve, the noise check's solve.
 """
 
 import equinox as eqx
@@ -15,8 +17,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.records import Run
 from vivjax.calibration import (
     build_problem,
+    fit,
     loss_and_grad,
     noise_check,
     parse_calibration_config,
@@ -27,11 +31,14 @@ from vivjax.calibration._flexible_residuals import (
     FLEXIBLE_TERMS,
     INLINE_TERM,
     flexible_observation_residuals,
+    make_flexible_run_data,
     simulate_flexible_channels,
     with_flexible_measured,
 )
 from vivjax.calibration._losses import with_coefficients
+from vivjax.calibration._modal import modal_projector, sine_mode_shapes
 from vivjax.calibration._output import _write_noise
+from vivjax.calibration._setups import interpolation_matrix
 
 D, L = 0.04, 8.5
 SENSORS = list(np.linspace(0.85, 7.65, 8))
@@ -97,8 +104,101 @@ def _rms(x, valid):
     return np.sqrt((((x - mean) * valid) ** 2).sum(0) / n)
 
 
+def _standing(t, a1, a2):
+    """In-line accelerations (t, sensors): modes 1 and 3 at 4 and 6.2 Hz."""
+    s = np.asarray(SENSORS)
+    return a1 * np.sin(2 * np.pi * 4.0 * t)[:, None] * np.sin(np.pi * s / L) + a2 * np.sin(
+        2 * np.pi * 6.2 * t + 0.3
+    )[:, None] * np.sin(3 * np.pi * s / L)
+
+
+def _data(il, t, weights, sensor_on=None):
+    cf = _standing(t, 1.0, 0.5)
+    run = Run("u0.5", t, tow_speed=0.5, acceleration_cf=cf, acceleration_il=il)
+    s = np.asarray(SENSORS)
+    return make_flexible_run_data(
+        run,
+        interpolation_matrix(np.linspace(0.0, L, 9), s),
+        modal_projector(sine_mode_shapes(s, L, 4)),
+        weights=weights,
+        sensor_on=sensor_on,
+    )
+
+
+def test_inline_term_masks_missing_samples_and_left_out_sensors():
+    """NaN in-line samples at one accelerometer: its RMS is NumPy's over the finite
+    samples, the simulated values there do not matter; a left-out sensor enters neither
+    the residuals nor the normalisation mean RMS sqrt(sensors in use); the residual is
+    (RMS_sim - RMS_meas) / that normalisation; the gradient of the term in a scale of the
+    simulated accelerations matches central differences; without the term's weight the
+    run has no in-line part and the rest of its residual vector is the same."""
+    t = np.arange(200) * 0.02
+    il = _standing(t, 0.3, 0.2)
+    holes = [3, 4, 50, 51, 52, 120]
+    il[holes, 2] = np.nan
+    on = np.ones(8)
+    on[6] = 0.0  # "a7" left out
+    weights = {"rms_amplitude": 1.0, INLINE_TERM: 1.0}
+    data = _data(il, t, weights, on)
+    assert data.rms_il.shape == (8,)
+    rms = np.asarray(data.rms_il)
+    assert rms[2] == pytest.approx(np.nanstd(il[:, 2]), rel=1e-12)
+    assert rms[6] == 0.0 and rms[0] == pytest.approx(np.std(il[:, 0]), rel=1e-12)
+    sim_il = _standing(t, 0.33, 0.18)
+    sim_cf = jnp.asarray(_standing(t, 1.0, 0.5))
+
+    @jax.jit
+    def inline_part(data, sim):
+        r = flexible_observation_residuals(sim_cf, jnp.zeros(t.size), data, inline=sim)
+        return r[-8:]
+
+    r = np.asarray(inline_part(data, jnp.asarray(sim_il)))
+    kept = on > 0
+    rms_sim = np.array(
+        [np.std(np.delete(sim_il[:, j], holes) if j == 2 else sim_il[:, j]) for j in range(8)]
+    )
+    scale = np.mean(rms[kept]) * np.sqrt(kept.sum())
+    np.testing.assert_allclose(r[kept], (rms_sim - rms)[kept] / scale, rtol=1e-10)
+    assert r[6] == 0.0
+    other = sim_il.copy()
+    other[holes, 2] = 1e3
+    other[:, 6] = 5.0 * sim_il[:, 6]
+    np.testing.assert_allclose(np.asarray(inline_part(data, jnp.asarray(other))), r, rtol=1e-12)
+
+    def term(a):
+        return jnp.sum(inline_part(data, a * jnp.asarray(sim_il)) ** 2)
+
+    h = 1e-6
+    fd = (float(term(1.0 + h)) - float(term(1.0 - h))) / (2 * h)
+    assert float(jax.grad(term)(1.0)) == pytest.approx(fd, rel=1e-7)
+
+    without = _data(il, t, {"rms_amplitude": 1.0}, on)
+    assert without.rms_il.shape == (0,)
+    full = np.asarray(flexible_observation_residuals(sim_cf, jnp.zeros(t.size), data))
+    plain = np.asarray(
+        flexible_observation_residuals(sim_cf, jnp.zeros(t.size), without, inline=sim_il)
+    )
+    assert plain.size == full.size - 8
+    np.testing.assert_array_equal(plain, full[:-8])
+
+
+@pytest.fixture(scope="module")
+def twin(tmp_path_factory):
+    """(folder, record path, Record) of the in-line twin."""
+    tmp = tmp_path_factory.mktemp("inline")
+    path = tmp / "inline.h5"
+    record = synthesize_record(SYNTH)
+    write_record(path, record)
+    return tmp, path, record
+
+
+def _problem(tmp, path, extra=""):
+    text = f'[calibration]\nrecords = ["{path}"]\n' + BODY + extra
+    return build_problem(parse_calibration_config(text, tmp))
+
+
 @pytest.mark.slow
-def test_inline_term_is_noise_at_the_truth_and_its_gradient_moves_cd(tmp_path):
+def test_inline_term_is_noise_at_the_truth_and_its_gradient_moves_cd(twin):
     """At the true CD the in-line term is one draw of the noise: over 4000 noise draws on
     the simulated in-line accelerations its mean is the closed form
     sum_s [sigma_s^2 / n + (sigma_s^2 (n - 1) / n / (2 RMS_s))^2] / (mean RMS sqrt(8))^2
@@ -106,14 +206,10 @@ def test_inline_term_is_noise_at_the_truth_and_its_gradient_moves_cd(tmp_path):
     mean 0.5 / sqrt(4000) = 0.8 %), and the record's own value is the closed form times
     about chi^2_8 / 8. The gradient in log CD at CD = 1.0 matches central differences; the
     noise check perturbs the in-line accelerations with the record's levels."""
-    path = tmp_path / "inline.h5"
-    record = synthesize_record(SYNTH)
-    write_record(path, record)
+    tmp_path, path, record = twin
     run = record.runs[0]
     sigma = np.asarray(run.noise_std["acceleration_il"])
-    problem = build_problem(
-        parse_calibration_config(f'[calibration]\nrecords = ["{path}"]\n' + BODY, tmp_path)
-    )
+    problem = _problem(tmp_path, path)
     batch = problem.batches[0]
     data = jax.tree.map(lambda x: x[0], batch.data)
     assert data.rms_il.shape == (8,) and problem.n_residuals == 8
@@ -204,3 +300,21 @@ def test_inline_term_is_noise_at_the_truth_and_its_gradient_moves_cd(tmp_path):
         assert ds.attrs["source"] == "record"
         np.testing.assert_allclose(ds[()], sigma, rtol=1e-12)
         assert f["fit/noise/run_0"].attrs["run"] == "u0.5"
+
+
+@pytest.mark.slow
+def test_fit_on_the_inline_term_alone_recovers_cd(twin):
+    """Levenberg-Marquardt on the in-line RMS profile alone, from CD = 1.0, recovers the
+    true CD = 1.2: the noise moves it by about sqrt(E_noise) / |dr / d ln CD| = 0.004 / 3.7,
+    0.1 %, and the solver tolerance (1e-6) far less; 1 % is ten times that."""
+    tmp, path, _ = twin
+    extra = """
+[calibration.optimizer]
+method = "levenberg_marquardt"
+iterations = 15
+tolerance = 1e-10
+"""
+    result = fit(_problem(tmp, path, extra), progress=False)
+    cd = float(result.values["drag_normal"][0])
+    print(f"in-line fit: CD = {cd:.5f} in {result.iterations} iterations")
+    assert cd == pytest.approx(CD_TRUE, rel=0.01)
