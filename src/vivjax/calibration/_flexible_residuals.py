@@ -29,16 +29,17 @@ from vivjax.calibration._solves import SolveSettings, solve_states
 
 __all__ = [
     "FLEXIBLE_TERMS",
+    "INLINE_TERM",
     "FlexibleRunData",
     "flexible_observation_residuals",
     "flexible_run_residuals",
     "flexible_statistics",
+    "inline_statistics",
     "make_flexible_run_data",
     "no_gauges",
     "simulate_flexible_channels",
     "simulate_flexible_observations",
     "strain_statistics",
-    "inline_statistics",
     "tracking_statistics",
     "with_flexible_measured",
 ]
