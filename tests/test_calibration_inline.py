@@ -147,12 +147,12 @@ def test_inline_term_masks_missing_samples_and_left_out_sensors():
     sim_il = _standing(t, 0.33, 0.18)
     sim_cf = jnp.asarray(_standing(t, 1.0, 0.5))
 
-    @jax.jit
-    def inline_part(data, sim):
-        r = flexible_observation_residuals(sim_cf, jnp.zeros(t.size), data, inline=sim)
-        return r[-8:]
+    @eqx.filter_jit
+    def residuals(data, sim):
+        return flexible_observation_residuals(sim_cf, jnp.zeros(t.size), data, inline=sim)
 
-    r = np.asarray(inline_part(data, jnp.asarray(sim_il)))
+    full = np.asarray(residuals(data, jnp.asarray(sim_il)))
+    r = full[-8:]
     kept = on > 0
     rms_sim = np.array(
         [np.std(np.delete(sim_il[:, j], holes) if j == 2 else sim_il[:, j]) for j in range(8)]
@@ -163,10 +163,10 @@ def test_inline_term_masks_missing_samples_and_left_out_sensors():
     other = sim_il.copy()
     other[holes, 2] = 1e3
     other[:, 6] = 5.0 * sim_il[:, 6]
-    np.testing.assert_allclose(np.asarray(inline_part(data, jnp.asarray(other))), r, rtol=1e-12)
+    np.testing.assert_allclose(np.asarray(residuals(data, jnp.asarray(other))), full, rtol=1e-12)
 
     def term(a):
-        return jnp.sum(inline_part(data, a * jnp.asarray(sim_il)) ** 2)
+        return jnp.sum(residuals(data, a * jnp.asarray(sim_il))[-8:] ** 2)
 
     h = 1e-6
     fd = (float(term(1.0 + h)) - float(term(1.0 - h))) / (2 * h)
@@ -174,10 +174,7 @@ def test_inline_term_masks_missing_samples_and_left_out_sensors():
 
     without = _data(il, t, {"rms_amplitude": 1.0}, on)
     assert without.rms_il.shape == (0,)
-    full = np.asarray(flexible_observation_residuals(sim_cf, jnp.zeros(t.size), data))
-    plain = np.asarray(
-        flexible_observation_residuals(sim_cf, jnp.zeros(t.size), without, inline=sim_il)
-    )
+    plain = np.asarray(residuals(without, jnp.asarray(sim_il)))
     assert plain.size == full.size - 8
     np.testing.assert_array_equal(plain, full[:-8])
 
