@@ -54,7 +54,7 @@ from vivjax._io.inputs import MAX_TABLE_BYTES as MAX_TABLE_BYTES
 from vivjax._io.inputs import input_files as input_files
 from vivjax._model import Boundary, InternalFluid, Model, Section, StructuralDamping
 from vivjax._physics.structure import joint_stiffness
-from vivjax._solvers.integration import Integration
+from vivjax._solvers.integration import Integration, ReadsIntegration
 
 __all__ = [
     "SimulationSettings",
@@ -68,7 +68,7 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class SimulationSettings:
+class SimulationSettings(ReadsIntegration):
     """Run settings of the ``[simulation]`` and ``[statics]`` tables: the time integration
     as one :class:`~vivjax._solvers.integration.Integration` (``solver``, ``rtol``,
     ``atol``, ``max_steps``, ``time_step``; readable here too, ``solver`` as its name), the
@@ -81,27 +81,6 @@ class SimulationSettings:
     statics_tolerance: float
     statics_max_iterations: int
     statics_load_steps: int
-
-    @property
-    def solver(self) -> str:
-        """The solver's name (``simulation.solver``)."""
-        return self.integration.name
-
-    @property
-    def rtol(self) -> float:
-        return self.integration.rtol
-
-    @property
-    def atol(self) -> float:
-        return self.integration.atol
-
-    @property
-    def max_steps(self) -> int | None:
-        return self.integration.max_steps
-
-    @property
-    def time_step(self) -> float | None:
-        return self.integration.time_step
 
 
 def initial_positions(config: Config) -> np.ndarray:

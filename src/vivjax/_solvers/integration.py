@@ -27,6 +27,7 @@ __all__ = [
     "CONSTANT_STEP_TYPES",
     "SOLVERS",
     "Integration",
+    "ReadsIntegration",
     "integration_of",
     "is_constant_step",
     "resolve_solver",
@@ -172,3 +173,31 @@ def integration_of(
     keys = dict(defaults or {})
     keys.update({k: given[k] for k in named})
     return Integration(**keys)
+
+
+class ReadsIntegration:
+    """Base of the settings objects that hold an ``integration``: its ``solver`` (as its
+    name), ``rtol``, ``atol``, ``max_steps`` and ``time_step`` read as their own."""
+
+    integration: Integration
+
+    @property
+    def solver(self) -> str:
+        """The solver's name."""
+        return self.integration.name
+
+    @property
+    def rtol(self) -> float:
+        return self.integration.rtol
+
+    @property
+    def atol(self) -> float:
+        return self.integration.atol
+
+    @property
+    def max_steps(self) -> int | None:
+        return self.integration.max_steps
+
+    @property
+    def time_step(self) -> float | None:
+        return self.integration.time_step

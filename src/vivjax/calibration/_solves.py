@@ -23,7 +23,7 @@ from jaxtyping import Array, Bool
 
 from vivjax._model import Model
 from vivjax._physics.dynamics import State
-from vivjax._solvers.integration import Integration, integration_of
+from vivjax._solvers.integration import Integration, ReadsIntegration, integration_of
 from vivjax._solvers.simulate import initial_state, solve_dynamics
 
 __all__ = ["SolveSettings", "solve_states", "solve_status"]
@@ -34,7 +34,7 @@ DEFAULT_INTEGRATION = Integration("dopri5", rtol=1e-7, atol=1e-9, max_steps=4096
 
 
 @dataclass(frozen=True, init=False)
-class SolveSettings:
+class SolveSettings(ReadsIntegration):
     """How runs are simulated (hashable, static under jit).
 
     ``integration`` (:class:`~vivjax._solvers.integration.Integration`) is the time
@@ -89,21 +89,8 @@ class SolveSettings:
         object.__setattr__(self, "detach_warmup", detach_warmup)
 
     @property
-    def solver(self) -> str:
-        """The solver's name."""
-        return self.integration.name
-
-    @property
-    def rtol(self) -> float:
-        return self.integration.rtol
-
-    @property
-    def atol(self) -> float:
-        return self.integration.atol
-
-    @property
     def max_steps(self) -> int:
-        """The step budget of each solve."""
+        """The step budget of each solve (always set here)."""
         return cast(int, self.integration.max_steps)
 
 
