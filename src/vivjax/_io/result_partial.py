@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from vivjax._errors import RunError, UserError
-from vivjax._io.files import fsync_path, remove_tree
+from vivjax._io.files import fsync_path, load_arrays, remove_tree
 from vivjax._io.result_layout import QUANTITIES
 
 
@@ -118,6 +118,42 @@ def changed_input(stored: dict, inputs: dict | None) -> str | None:
     inputs = inputs or {}
     changed = sorted(k for k in set(stored) | set(inputs) if stored.get(k) != inputs.get(k))
     return changed[0] if changed else None
+
+
+def resume_parts(
+    folder: Path,
+    header_name: str,
+    fmt: str,
+    expected: dict,
+    written_from: str,
+    inputs: dict | None,
+    job: str,
+    arrays_name: str,
+    hint: str = "",
+) -> tuple[dict, dict]:
+    """``(header, arrays)`` of the partial ``folder`` of a job to resume: its header (whose
+    ``expected`` digests must match: else it was written from ``written_from``), the input
+    files it read (unchanged since the ``job`` started) and its arrays file ``arrays_name``
+    (whose checksum must match). ``hint`` ends the first two messages.
+
+    **Raises:** :class:`ResumeError`, naming the folder or the file.
+    """
+    header = read_header(folder, header_name, fmt)
+    if any(header.get(key) != value for key, value in expected.items()):
+        raise ResumeError(f"{folder} was written from {written_from}; not resuming{hint}")
+    changed = changed_input(header.get("inputs", {}), inputs)
+    if changed is not None:
+        raise ResumeError(
+            f"{folder}: the input file {changed} has changed since the {job} started; "
+            f"not resuming{hint}"
+        )
+    arrays = load_arrays(folder / arrays_name)
+    if arrays is None:
+        raise ResumeError(
+            f"{folder / arrays_name} is damaged (its checksum does not match); "
+            "run again without --resume"
+        )
+    return header, arrays
 
 
 @contextlib.contextmanager

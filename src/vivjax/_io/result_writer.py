@@ -36,17 +36,15 @@ from vivjax._io.result_partial import (
     _FORMAT,
     _HEADER,
     _STATIC,
-    ResumeError,
     _split_static,
     _static_arrays,
     _write_errors,
-    changed_input,
     chunk_name,
     finish_partial,
     new_partial_folder,
     partial_file,
     partial_folder,
-    read_header,
+    resume_parts,
     text_digest,
 )
 
@@ -151,21 +149,16 @@ class ResultWriter:
         files that have changed since.
         """
         folder = partial_folder(path)
-        header = read_header(folder, _HEADER, _FORMAT)
-        if header.get("config_sha256") != text_digest(config_text):
-            raise ResumeError(f"{folder} was written from a different config; not resuming")
-        changed = changed_input(header.get("inputs", {}), inputs)
-        if changed is not None:
-            raise ResumeError(
-                f"{folder}: the input file {changed} has changed since the run started; "
-                "not resuming"
-            )
-        static = load_arrays(folder / _STATIC)
-        if static is None:
-            raise ResumeError(
-                f"{folder / _STATIC} is damaged (its checksum does not match); "
-                "run again without --resume"
-            )
+        header, static = resume_parts(
+            folder,
+            _HEADER,
+            _FORMAT,
+            {"config_sha256": text_digest(config_text)},
+            "a different config",
+            inputs,
+            "run",
+            _STATIC,
+        )
         w = cls(path, config_text, None, _resume=True)
         w.header, w.config_text = header, config_text
         w.arc, w.static = _split_static(static)

@@ -52,6 +52,7 @@ from vivjax._io.result_partial import new_partial_folder as new_partial_folder
 from vivjax._io.result_partial import partial_file as partial_file
 from vivjax._io.result_partial import partial_folder as partial_folder
 from vivjax._io.result_partial import read_header as read_header
+from vivjax._io.result_partial import resume_parts as resume_parts
 from vivjax._io.result_partial import text_digest as text_digest
 from vivjax._io.result_writer import ResultWriter as ResultWriter
 

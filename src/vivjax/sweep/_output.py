@@ -59,15 +59,13 @@ from vivjax._io.files import (
 )
 from vivjax._io.results import attr_text, open_hdf5, reader_with_units
 from vivjax._io.results_file import (
-    ResumeError,
-    changed_input,
     chunk_name,
     finish_partial,
     new_partial_folder,
     partial_file,
     partial_folder,
     put_scale,
-    read_header,
+    resume_parts,
     text_digest,
 )
 from vivjax._io.schema import config_format
@@ -150,25 +148,20 @@ class SweepWriter:
         **Raises:** :class:`ResumeError`, naming the file.
         """
         folder = partial_folder(Path(path))
-        header = read_header(folder, _HEADER, _FORMAT)
-        same = header.get("sweep_sha256") == text_digest(sweep.text)
-        if not same or header.get("base_sha256") != text_digest(sweep.base_text):
-            raise ResumeError(
-                f"{folder} was written from a different sweep or base config; not "
-                "resuming (run without --resume to start again)"
-            )
-        changed = changed_input(header.get("inputs", {}), sweep_inputs(sweep))
-        if changed is not None:
-            raise ResumeError(
-                f"{folder}: the input file {changed} has changed since the sweep started; "
-                "not resuming (run without --resume to start again)"
-            )
-        setup = load_arrays(folder / _SETUP)
-        if setup is None:
-            raise ResumeError(
-                f"{folder / _SETUP} is damaged (its checksum does not match); "
-                "run again without --resume"
-            )
+        header, setup = resume_parts(
+            folder,
+            _HEADER,
+            _FORMAT,
+            {
+                "sweep_sha256": text_digest(sweep.text),
+                "base_sha256": text_digest(sweep.base_text),
+            },
+            "a different sweep or base config",
+            sweep_inputs(sweep),
+            "sweep",
+            _SETUP,
+            " (run without --resume to start again)",
+        )
         w = cls(path, sweep, plan, {}, float("nan"), _reopen=True)
         w.header = header
         w.geometry = {d: setup[f"arc_{d}"] for d in DIM_DOCS if f"arc_{d}" in setup}
