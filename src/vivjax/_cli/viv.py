@@ -9,6 +9,7 @@ prediction runs over the current profiles and their long-term damage.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 from vivjax._cli._common import claim_model_output, load_model_config
 
@@ -30,7 +31,7 @@ def add_arguments(parser) -> None:
 
 def _config_damping(config) -> float | None:
     damping = config.data.get("riser", {}).get("damping")
-    value = damping.get("modal") if isinstance(damping, dict) else None
+    value = damping.get("modal") if isinstance(damping, Mapping) else None
     return float(value) if isinstance(value, int | float) else None
 
 

@@ -17,6 +17,7 @@ The parts live in their own modules and are importable from here too: the schema
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,7 +38,8 @@ from vivjax._io.model_schema import SCHEMA
 from vivjax._io.model_schema import ZONE_SCHEMA as ZONE_SCHEMA
 from vivjax._io.model_schema import schema_markdown as schema_markdown
 from vivjax._io.schema import ConfigError as ConfigError
-from vivjax._io.schema import parse_text, read_config_file, validate
+from vivjax._io.schema import Table, freeze, parse_text, read_config_file, validate
+from vivjax._io.schema import to_dict as to_dict
 from vivjax._io.solver_keys import SOLVER_DOC as SOLVER_DOC
 from vivjax._io.solver_keys import SOLVER_NAMES as SOLVER_NAMES
 from vivjax._io.solver_keys import solver_keys as solver_keys
@@ -51,20 +53,35 @@ __all__ = [
     "load_config",
     "parse_config",
     "schema_markdown",
+    "to_dict",
 ]
 
 
 @dataclass(frozen=True)
 class Config:
-    """A validated config: the nested dict with defaults filled in, its source text (what a
+    """A validated config: its data with defaults filled in, its source text (what a
     results file stores; empty for a config built from data that no file stores), the
-    folder relative paths are resolved against and the text's format ("toml" or "yaml")."""
+    folder relative paths are resolved against and the text's format ("toml" or "yaml").
 
-    data: dict
+    ``data`` is read-only (:func:`vivjax._io.schema.freeze`): each table a frozen
+    dataclass read by attribute (``data.riser.segments``) or item
+    (``data["riser"]["segments"]``), arrays and lists tuples; plain data given is frozen.
+    :func:`to_dict` gives a plain copy to change (and :func:`config_from_dict` to check)."""
+
+    data: Table
     text: str
     base_dir: Path
     source: str = "<config>"
     format: str = "toml"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.data, Table):
+            object.__setattr__(self, "data", frozen_config(self.data))
+
+
+def frozen_config(data: Mapping) -> Table:
+    """A model config's validated data, read-only (:func:`vivjax._io.schema.freeze`)."""
+    return data if isinstance(data, Table) else freeze(SCHEMA, data, "ModelConfig")
 
 
 def validate_config(raw, source: str = "the config") -> dict:
@@ -77,21 +94,23 @@ def validate_config(raw, source: str = "the config") -> dict:
 
 def parse_config(text: str, fmt: str = "toml", base_dir: Path | str = ".") -> Config:
     """Parse and validate config text (``fmt`` "toml" or "yaml")."""
-    data = validate_config(parse_text(text, fmt))
+    data = frozen_config(validate_config(parse_text(text, fmt)))
     return Config(data=data, text=text, base_dir=Path(base_dir), format=fmt)
 
 
-def config_from_dict(raw: dict, base_dir: Path | str = ".", text: str = "") -> Config:
-    """A validated :class:`Config` from plain data, built from the validated data (no text
-    is written or parsed). ``text`` is what a results file stores as the config: give it
-    (for example ``dict_to_toml(raw)``) where a file is written; empty otherwise."""
-    return Config(data=validate_config(raw), text=text, base_dir=Path(base_dir))
+def config_from_dict(raw: Mapping, base_dir: Path | str = ".", text: str = "") -> Config:
+    """A validated :class:`Config` from plain data (or a config's read-only data), built
+    from the validated data (no text is written or parsed). ``text`` is what a results
+    file stores as the config: give it (for example ``dict_to_toml(raw)``) where a file is
+    written; empty otherwise."""
+    data = frozen_config(validate_config(to_dict(raw)))
+    return Config(data=data, text=text, base_dir=Path(base_dir))
 
 
 def load_config(path: str | Path) -> Config:
     """Read and validate a TOML (``.toml``) or YAML (``.yml``, ``.yaml``) config file."""
     raw, text, fmt = read_config_file(path)
-    data = validate_config(raw, str(path))
+    data = frozen_config(validate_config(raw, str(path)))
     return Config(data=data, text=text, base_dir=Path(path).parent, source=str(path), format=fmt)
 
 
@@ -116,8 +135,11 @@ def _toml_value(v) -> str:
     raise TypeError(f"cannot write {type(v).__name__} as TOML")
 
 
-def dict_to_toml(data: dict, prefix: str = "") -> str:
-    """Plain data (tables of keys, arrays of tables, numbers, strings, lists) as TOML text."""
+def dict_to_toml(data: Mapping, prefix: str = "") -> str:
+    """Plain data (tables of keys, arrays of tables, numbers, strings, lists) as TOML text;
+    a config's read-only data (:attr:`Config.data`) is written as its plain copy."""
+    if prefix == "":
+        data = to_dict(data)
     lines, tables, arrays = [], [], []
     for k, v in data.items():
         if v is None:

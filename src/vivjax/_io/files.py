@@ -24,7 +24,7 @@ import contextlib
 import hashlib
 import os
 import secrets
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from types import ModuleType
 
@@ -146,8 +146,8 @@ def named_files(table, base_dir: str | os.PathLike) -> list[Path]:
     """The files a config table names (coefficient tables, records), resolved against
     ``base_dir``: every string value, at any depth, that is the path of an existing file
     (the inputs of :func:`claim_output` for configs without a dedicated list)."""
-    if isinstance(table, dict):
-        return [p for value in table.values() for p in named_files(value, base_dir)]
+    if isinstance(table, Mapping):
+        return [p for key in table for p in named_files(table[key], base_dir)]
     if isinstance(table, list | tuple):
         return [p for value in table for p in named_files(value, base_dir)]
     if isinstance(table, str | Path) and str(table):

@@ -26,14 +26,16 @@ Imports only :mod:`vivjax._errors`.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
+import keyword
 import math
 import os
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import yaml
 
@@ -489,11 +491,13 @@ def validate(
     *,
     prefix: tuple = (),
     source: str | None = None,
-) -> dict:
+    frozen: bool = False,
+) -> Any:
     """Check ``raw`` against ``schema``; fill in defaults.
 
-    ``cross_checks(data, add)`` runs after the keys are valid and calls ``add(line)`` for
-    each rule between keys that is broken.
+    ``cross_checks(data, add)`` runs after the keys are valid, on the plain data, and calls
+    ``add(line)`` for each rule between keys that is broken. The result is the plain
+    nested data, or with ``frozen`` its read-only form (:func:`freeze`).
 
     **Raises:** :class:`ConfigError` with every problem found.
     """
@@ -502,7 +506,189 @@ def validate(
         cross_checks(data, problems.append)
     if problems:
         raise ConfigError(problems, source)
-    return data
+    return freeze(schema, data) if frozen else data
+
+
+class FrozenMap(Mapping):
+    """A read-only mapping: a table whose keys the user names (:class:`MapOf`) or a
+    free-form table (:data:`ANY_TABLE`) of validated data. Equal to any mapping with equal
+    items, hashable, and refusing item and attribute assignment."""
+
+    __slots__ = ("_items",)
+    _items: dict
+
+    def __init__(self, items: Any = ()) -> None:
+        object.__setattr__(self, "_items", dict(items))
+
+    def __getitem__(self, key: Any) -> Any:
+        return self._items[key]
+
+    def __iter__(self) -> Iterator:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __repr__(self) -> str:
+        return f"FrozenMap({self._items!r})"
+
+    def __hash__(self) -> int:
+        return hash(tuple(self._items.items()))
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise TypeError(f"{type(self).__name__} is read-only; change a to_dict() copy")
+
+    def __delattr__(self, name: str) -> None:
+        raise TypeError(f"{type(self).__name__} is read-only; change a to_dict() copy")
+
+    def __reduce__(self) -> tuple:
+        return (FrozenMap, (tuple(self._items.items()),))
+
+
+class Table(Mapping):
+    """The base of the frozen dataclasses a validated table becomes (:func:`freeze`).
+
+    Each key of the table is a field, read as an attribute (``cfg.data.riser.segments``)
+    or an item (``cfg.data["riser"]["segments"]``); the mapping methods (``get``, ``in``,
+    ``keys``, ``items``, ``values``, iteration over the keys) read the keys as written. A
+    key that is not a Python identifier, or is a keyword, is reached by item only (its
+    field is named ``_<index>``); a key named like a mapping method (``values``) reads as
+    the field by attribute, and the table's values then come from ``[k] for k in t``.
+    Equal to any mapping with equal items; hashable."""
+
+    _keys: ClassVar[tuple[str, ...]] = ()
+    _fields_of: ClassVar[dict[str, str]] = {}
+
+    if TYPE_CHECKING:
+
+        def __getattr__(self, name: str) -> Any: ...
+
+    def __getitem__(self, key: Any) -> Any:
+        try:
+            name = self._fields_of[key]
+        except (KeyError, TypeError):
+            raise KeyError(key) from None
+        return getattr(self, name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __contains__(self, key: object) -> bool:
+        try:
+            return key in self._fields_of
+        except TypeError:
+            return False
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mapping):
+            return NotImplemented
+        return dict(_pairs(self)) == dict(_pairs(other))
+
+    def __hash__(self) -> int:
+        return hash((self._keys, tuple(self[k] for k in self._keys)))
+
+    def __reduce__(self) -> tuple:
+        return (_table, (type(self).__name__, self._keys, tuple(self[k] for k in self._keys)))
+
+
+_TABLE_CLASSES: dict[tuple[str, tuple[str, ...]], type[Table]] = {}
+
+
+def _field_name(key: str, index: int) -> str:
+    if isinstance(key, str) and key.isidentifier() and not keyword.iskeyword(key):
+        if not key.startswith("_"):
+            return key
+    return f"_{index}"
+
+
+def table_class(name: str, keys: tuple[str, ...]) -> type[Table]:
+    """The frozen dataclass of a table with ``keys`` (one per name and keys, cached)."""
+    found = _TABLE_CLASSES.get((name, keys))
+    if found is not None:
+        return found
+    fields = {key: _field_name(key, i) for i, key in enumerate(keys)}
+    cls: Any = dataclasses.make_dataclass(
+        name,
+        [(f, Any, dataclasses.field()) for f in fields.values()],
+        bases=(Table,),
+        frozen=True,
+        eq=False,
+    )
+    cls._keys = keys
+    cls._fields_of = fields
+    cls.__module__ = __name__
+    _TABLE_CLASSES[(name, keys)] = cls
+    return cls
+
+
+def _table(name: str, keys: tuple[str, ...], values: tuple) -> Table:
+    return table_class(name, keys)(*values)
+
+
+def _class_name(key: Any) -> str:
+    words = [w for w in "".join(c if c.isalnum() else " " for c in str(key)).split() if w]
+    name = "".join(w[:1].upper() + w[1:] for w in words)
+    return name if name.isidentifier() else "Table"
+
+
+def frozen_value(value: Any) -> Any:
+    """Plain data read-only: tables (dicts) as :class:`FrozenMap`, lists as tuples."""
+    if isinstance(value, Table | FrozenMap):
+        return value
+    if isinstance(value, Mapping):
+        return FrozenMap((k, frozen_value(v)) for k, v in _pairs(value))
+    if isinstance(value, list | tuple):
+        return tuple(frozen_value(v) for v in value)
+    return value
+
+
+def _freeze_table(schema: dict, data: Mapping, name: str) -> Table:
+    keys = tuple(data)
+    values = [_freeze_spec(schema.get(k, ANY_TABLE), data[k], k) for k in keys]
+    return table_class(name, keys)(*values)
+
+
+def _freeze_spec(spec: Any, value: Any, key: Any) -> Any:
+    if isinstance(spec, dict) and isinstance(value, Mapping):
+        return _freeze_table(spec, value, _class_name(key))
+    if isinstance(spec, list) and isinstance(value, list | tuple):
+        return tuple(_freeze_table(spec[0], item, _class_name(key)) for item in value)
+    if isinstance(spec, OneOf) and isinstance(value, Mapping):
+        tables = [o for o in spec.options if isinstance(o, dict)]
+        if tables:
+            return _freeze_table(tables[0], value, _class_name(key))
+    return frozen_value(value)
+
+
+def freeze(schema: dict, data: Mapping, name: str = "Config") -> Table:
+    """Validated data (of :func:`validate` or :func:`check`, without :data:`INVALID`) as
+    read-only values: each table of ``schema`` a frozen dataclass instance (a
+    :class:`Table`, its class made once per table by :func:`table_class`), an array of
+    tables a tuple of them, a table the user names the keys of (:class:`MapOf`) or a
+    free-form one (:data:`ANY_TABLE`) a :class:`FrozenMap`, a list a tuple.
+    :func:`to_dict` gives the plain data back."""
+    return _freeze_table(schema, data, name)
+
+
+def to_dict(value: Any) -> Any:
+    """Plain, mutable data from validated data (:func:`freeze`): tables as dicts, arrays
+    and lists as lists, equal to what :func:`validate` returns without ``frozen``; a copy
+    to change (a sweep's case, a model config a calibration builds, TOML or JSON text)."""
+    if isinstance(value, Mapping):
+        return {k: to_dict(v) for k, v in _pairs(value)}
+    if isinstance(value, list | tuple):
+        return [to_dict(v) for v in value]
+    return value
+
+
+def _pairs(mapping: Mapping) -> Iterator[tuple[Any, Any]]:
+    """The items of a mapping, whatever fields of a :class:`Table` shadow its methods."""
+    if isinstance(mapping, Table):
+        return ((k, mapping[k]) for k in mapping._keys)
+    return iter(mapping.items())
 
 
 class _BoundedLoader(yaml.SafeLoader):

@@ -27,10 +27,18 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vivjax._io.schema import ConfigError, parse_text, read_config_file
+from vivjax._io.schema import (
+    ConfigError,
+    FrozenMap,
+    Table,
+    parse_text,
+    read_config_file,
+    to_dict,
+)
 from vivjax.calibration._config_rules import CalibrationConfigError, validate_calibration_config
 from vivjax.calibration._config_rules import _rules as _rules
 from vivjax.calibration._config_rules import parameter_spec as parameter_spec
@@ -60,15 +68,18 @@ class CalibrationConfig:
 
     ``records`` are resolved against ``base_dir``; ``plots`` is the folder as written
     (relative: against the fitted-table file's folder); ``max_steps`` None: from the model.
+    Read-only at every level: ``hydrodynamics`` is the validated table, frozen
+    (:func:`vivjax._io.schema.freeze`), ``run_windows`` and ``weights`` read-only mappings;
+    :func:`~vivjax._io.schema.to_dict` gives a plain copy.
     """
 
     records: tuple[Path, ...]
     runs: tuple[str, ...]
     parameters: tuple[ParameterSpec, ...]
-    hydrodynamics: dict
+    hydrodynamics: Table
     motion: str = "harmonic"
     window: tuple[float, float] | None = None
-    run_windows: dict = field(default_factory=dict)
+    run_windows: Mapping[str, tuple[float, float]] = field(default_factory=FrozenMap)
     max_samples: int | None = 400
     warmup: float = 0.0
     exclude_sensors: tuple[str, ...] = ()
@@ -78,7 +89,7 @@ class CalibrationConfig:
     max_steps: int | None = None
     kinematic: str = "auto"
     terms: tuple[str, ...] = ("time_series",)
-    weights: dict = field(default_factory=dict)
+    weights: Mapping[str, float] = field(default_factory=FrozenMap)
     channels: tuple[str, ...] | None = None
     smoothness: float = 0.0
     method: str = "adam"
@@ -122,10 +133,10 @@ class CalibrationConfig:
                 ]
                 for s in self.parameters
             ],
-            "hydrodynamics": self.hydrodynamics,
+            "hydrodynamics": to_dict(self.hydrodynamics),
             "motion": self.motion,
             "window": self.window,
-            **({"run_windows": self.run_windows} if self.run_windows else {}),
+            **({"run_windows": to_dict(self.run_windows)} if self.run_windows else {}),
             **({"exclude_sensors": list(self.exclude_sensors)} if self.exclude_sensors else {}),
             "max_samples": self.max_samples,
             "warmup": self.warmup,
@@ -135,7 +146,7 @@ class CalibrationConfig:
                 if self.runs_per_batch != RUNS_PER_BATCH
                 else {}
             ),
-            "loss": [list(self.terms), self.weights, self.channels, self.smoothness],
+            "loss": [list(self.terms), to_dict(self.weights), self.channels, self.smoothness],
             "optimizer": [self.method, self.learning_rate, self.memory_size],
             "flexible": [
                 self.segments,
@@ -190,9 +201,9 @@ def _config(raw, text: str, base_dir: Path, source: str) -> CalibrationConfig:
         hydrodynamics=c["hydrodynamics"],
         motion=model["motion"],
         window=None if d["window"] is None else (d["window"][0], d["window"][1]),
-        run_windows={
-            name: (float(w[0]), float(w[1])) for name, w in (d["run_windows"] or {}).items()
-        },
+        run_windows=FrozenMap(
+            (name, (float(w[0]), float(w[1]))) for name, w in (d["run_windows"] or {}).items()
+        ),
         max_samples=d["max_samples"],
         warmup=d["warmup"],
         exclude_sensors=tuple(d["exclude_sensors"]),
@@ -202,7 +213,7 @@ def _config(raw, text: str, base_dir: Path, source: str) -> CalibrationConfig:
         max_steps=sim["max_steps"],
         kinematic=sim["kinematic"],
         terms=tuple(loss["terms"]),
-        weights={t: float(weights.get(t, 1.0)) for t in loss["terms"]},
+        weights=FrozenMap((t, float(weights.get(t, 1.0))) for t in loss["terms"]),
         channels=None if loss["channels"] is None else tuple(loss["channels"]),
         smoothness=loss["smoothness"],
         method=opt["method"],

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from vivjax._io.build import unsupplied_axes
-from vivjax._io.schema import INVALID, ConfigError, check, sound
+from vivjax._io.schema import INVALID, ConfigError, Table, check, freeze, sound
 from vivjax._io.tables import resolve_coefficient
 from vivjax._physics.coefficients import AXIS_NAMES, COEFFICIENT_KEYS
 from vivjax.calibration._config_schema import ALL_TERMS, SCHEMA
@@ -149,9 +149,11 @@ def _rules(sec: dict, raw, base_dir: Path, add) -> tuple[ParameterSpec, ...]:
 
 def validate_calibration_config(
     raw, base_dir: str | os.PathLike = ".", source: str = "the calibration config"
-) -> tuple[dict, tuple[ParameterSpec, ...]]:
+) -> tuple[Table, tuple[ParameterSpec, ...]]:
     """Check a calibration config given as plain data: ``(data with defaults, parameter
-    specs)``; ``data["calibration"]["parameters"]`` holds the parameters given only.
+    specs)``; ``data["calibration"]["parameters"]`` holds the parameters given only. The
+    data is read-only (:func:`vivjax._io.schema.freeze`; :func:`~vivjax._io.schema.to_dict`
+    gives a plain copy).
 
     **Raises:** :class:`CalibrationConfigError` listing every problem: the keys of every
     table, and the rules of each table that is valid on its own.
@@ -168,4 +170,4 @@ def validate_calibration_config(
     specs = _rules(cal, raw, Path(base_dir), problems.append)
     if problems:
         raise CalibrationConfigError(problems, source)
-    return data, specs
+    return freeze(SCHEMA, data, "CalibrationConfigData"), specs

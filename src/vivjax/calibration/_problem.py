@@ -35,6 +35,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from vivjax._io.records import Record, read_record, validate_record
+from vivjax._io.schema import to_dict
 from vivjax._model import Hydrodynamics
 from vivjax._precision import require_x64
 from vivjax._solvers.simulate import default_max_steps
@@ -231,7 +232,7 @@ def build_problem(config: CalibrationConfig) -> CalibrationProblem:
 def _rigid_batch(config: CalibrationConfig, record: Record, runs, weights):
     """The batch of a rigid-cylinder record, its notes and its count of data residuals."""
     models, run_notes = rigid_cylinder_model(
-        record, runs, config.hydrodynamics, motion=config.motion, base_dir=config.base_dir
+        record, runs, to_dict(config.hydrodynamics), motion=config.motion, base_dir=config.base_dir
     )
 
     def data(run, nt=None):
@@ -301,7 +302,7 @@ def _flexible_batch(config: CalibrationConfig, record: Record, runs, weights):
     models, run_notes = flexible_riser_model(
         record,
         runs,
-        config.hydrodynamics,
+        to_dict(config.hydrodynamics),
         segments=segments,
         orientation=config.orientation,
         base_dir=config.base_dir,

@@ -238,7 +238,7 @@ def parse_fatigue_config(
     """
     base_dir = Path(base_dir)
     raw = parse_text(text, fmt, source)
-    f = validate(FATIGUE_SCHEMA, raw, _checks(base_dir), source=source)["fatigue"]
+    f = validate(FATIGUE_SCHEMA, raw, _checks(base_dir), source=source, frozen=True)["fatigue"]
     cases = tuple(
         LoadCase(base_dir / c["result"], c["probability"], c["name"] or Path(c["result"]).name)
         for c in f["load_cases"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +38,11 @@ CHUNK_MEMORY_FRACTION = 0.5
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep: its text, the base model config, the parameters and settings."""
+    """A validated sweep: its text, the base model config, the parameters and settings.
+
+    Read-only at every level: the base config's data (:attr:`Config.data`) and the base
+    config as written (``base_raw``) are frozen (:func:`vivjax._io.schema.freeze`); a
+    case's plain data is :meth:`case_raw`."""
 
     text: str
     fmt: str
@@ -47,7 +52,7 @@ class Sweep:
     base_source: str
     base_file: str | None  # the base model config file; None for an inline [sweep.model]
     base: Config
-    base_raw: dict = field(repr=False)
+    base_raw: Mapping = field(repr=False)  # the base config as written, read-only
     parameters: tuple[Parameter, ...]
     combine: str
     window: tuple[float, float]

@@ -13,7 +13,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,7 @@ import numpy as np
 
 from vivjax._io.config import SCHEMA as MODEL_SCHEMA
 from vivjax._io.config import ConfigError
-from vivjax._io.schema import ANY_TABLE, Key, check_value
+from vivjax._io.schema import ANY_TABLE, Key, check_value, to_dict
 
 __all__ = [
     "MAX_CASES",
@@ -96,10 +96,11 @@ class Parameter:
         return len(self.values)
 
 
-def apply_values(base_raw: dict, base_data: dict, parameters, values) -> dict:
-    """A deep copy of ``base_raw`` with each parameter's value written at its path (a list
-    entry starting from the base value, the default filled in where the raw data lacks it)."""
-    raw = copy.deepcopy(base_raw)
+def apply_values(base_raw: Mapping, base_data: Mapping, parameters, values) -> dict:
+    """A plain copy of ``base_raw`` (:func:`~vivjax._io.schema.to_dict`) with each
+    parameter's value written at its path (a list entry starting from the base value, the
+    default filled in where the raw data lacks it)."""
+    raw = to_dict(base_raw)
     for p, value in zip(parameters, values, strict=True):
         node, data = raw, base_data
         for part in p.path[:-1]:
