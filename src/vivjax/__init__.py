@@ -44,6 +44,7 @@ _PUBLIC: dict[str, str] = {
     "parse_config": "vivjax._io.config",
     "default_config_path": "vivjax._io.config",
     "dict_to_toml": "vivjax._io.config",
+    "to_dict": "vivjax._io.schema",
     "build_model": "vivjax._io.build",
     "initial_positions": "vivjax._io.build",
     "SimulationSettings": "vivjax._io.build",
