@@ -17,6 +17,19 @@ parts (:func:`sound`). :func:`schema_markdown` writes the reference tables of
 ``docs/config.md``. :func:`config_format` is the one place a file's suffix decides
 between TOML and YAML.
 
+Validated data can be made read-only (``validate(..., frozen=True)`` or :func:`freeze`),
+as the model, calibration, sweep and fatigue configs are: each table of the schema becomes
+an instance of a frozen dataclass made from the table's keys (:func:`table_class`, one
+class per table, a :class:`Table`), read by attribute (``data.riser.segments``) or as a
+read-only mapping (``data["riser"]["segments"]``, ``get``, ``in``, ``keys``, ``items``);
+arrays of tables and lists become tuples, a table the user names the keys of
+(:class:`MapOf`) or a free-form one (:data:`ANY_TABLE`) a :class:`FrozenMap`. A key that
+is not a Python identifier is reached by item. Assignment at any level raises
+(``dataclasses.FrozenInstanceError`` or ``TypeError``); equality is by value, the values
+hash and pickle (a Dask worker receives them), and jax sees them as leaves, never as
+pytrees. :func:`to_dict` gives the plain nested dicts and lists back, a copy to change.
+The rules between keys (``cross_checks``) always run on the plain data.
+
 Loading is defensive: a file that is not UTF-8 text, larger than :data:`MAX_CONFIG_BYTES`,
 a YAML document whose aliases would expand past :data:`MAX_YAML_NODES` nodes ("billion
 laughs"), or a syntax error are each one line.
