@@ -490,9 +490,9 @@ def sound(value) -> bool:
     :data:`INVALID` anywhere."""
     if value is INVALID:
         return False
-    if isinstance(value, dict):
-        return all(sound(v) for v in value.values())
-    if isinstance(value, list):
+    if isinstance(value, Mapping):
+        return all(sound(v) for _, v in _pairs(value))
+    if isinstance(value, list | tuple):
         return all(sound(v) for v in value)
     return True
 
