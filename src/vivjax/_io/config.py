@@ -66,7 +66,8 @@ class Config:
     ``data`` is read-only (:func:`vivjax._io.schema.freeze`): each table a frozen
     dataclass read by attribute (``data.riser.segments``) or item
     (``data["riser"]["segments"]``), arrays and lists tuples; plain data given is frozen.
-    :func:`to_dict` gives a plain copy to change (and :func:`config_from_dict` to check)."""
+    :func:`to_dict` gives a plain copy to change; ``parse_config(dict_to_toml(copy))``
+    checks it again (TOML leaves out the keys at None)."""
 
     data: Table
     text: str
@@ -99,10 +100,10 @@ def parse_config(text: str, fmt: str = "toml", base_dir: Path | str = ".") -> Co
 
 
 def config_from_dict(raw: Mapping, base_dir: Path | str = ".", text: str = "") -> Config:
-    """A validated :class:`Config` from plain data (or a config's read-only data), built
-    from the validated data (no text is written or parsed). ``text`` is what a results
-    file stores as the config: give it (for example ``dict_to_toml(raw)``) where a file is
-    written; empty otherwise."""
+    """A validated :class:`Config` from plain data as a user writes it (or its read-only
+    form, :func:`~vivjax._io.schema.frozen_value`), built from the validated data (no text
+    is written or parsed). ``text`` is what a results file stores as the config: give it
+    (for example ``dict_to_toml(raw)``) where a file is written; empty otherwise."""
     data = frozen_config(validate_config(to_dict(raw)))
     return Config(data=data, text=text, base_dir=Path(base_dir))
 

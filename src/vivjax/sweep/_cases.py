@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vivjax._io.config import Config, ConfigError, config_from_dict
+from vivjax._io.schema import frozen_value
 from vivjax.sweep._parameters import Parameter, apply_values
 
 __all__ = [
@@ -62,6 +63,9 @@ class Sweep:
     shard: bool
     scatter: str | None = None  # the scatter diagram file, when the cases are its cells
     case_results: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base_raw", frozen_value(self.base_raw))
 
     @property
     def shape(self) -> tuple[int, ...]:

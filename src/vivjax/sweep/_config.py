@@ -32,7 +32,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from vivjax._io.config import Config, ConfigError, dict_to_toml, frozen_config, validate_config
-from vivjax._io.schema import config_format, frozen_value, parse_text, read_config_file, validate
+from vivjax._io.schema import config_format, parse_text, read_config_file, validate
 from vivjax.sweep._cases import CHUNK_MEMORY_FRACTION as CHUNK_MEMORY_FRACTION
 from vivjax.sweep._cases import CHUNK_QUANTITIES as CHUNK_QUANTITIES
 from vivjax.sweep._cases import Sweep, window_outputs
@@ -123,7 +123,6 @@ def parse_sweep(
     base = Config(
         data=frozen_config(base_data), text=base_text, base_dir=base_dir, source=base_source
     )
-    base_raw = frozen_value(base_raw)
 
     problems: list[str] = []
     params = []
