@@ -545,6 +545,11 @@ class FrozenMap(Mapping):
     def __repr__(self) -> str:
         return f"FrozenMap({self._items!r})"
 
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Mapping):
+            return NotImplemented
+        return self._items == dict(_pairs(other))
+
     def __hash__(self) -> int:
         return hash(tuple(self._items.items()))
 
