@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from vivjax._io.config import Config, ConfigError, config_from_dict
+from vivjax._io.schema import frozen_value
 from vivjax.sweep._parameters import Parameter, apply_values
 
 __all__ = [
@@ -37,7 +39,11 @@ CHUNK_MEMORY_FRACTION = 0.5
 
 @dataclass(frozen=True)
 class Sweep:
-    """A validated sweep: its text, the base model config, the parameters and settings."""
+    """A validated sweep: its text, the base model config, the parameters and settings.
+
+    Read-only at every level: the base config's data (:attr:`Config.data`) and the base
+    config as written (``base_raw``) are frozen (:func:`vivjax._io.schema.freeze`); a
+    case's plain data is :meth:`case_raw`."""
 
     text: str
     fmt: str
@@ -47,7 +53,7 @@ class Sweep:
     base_source: str
     base_file: str | None  # the base model config file; None for an inline [sweep.model]
     base: Config
-    base_raw: dict = field(repr=False)
+    base_raw: Mapping = field(repr=False)  # the base config as written, read-only
     parameters: tuple[Parameter, ...]
     combine: str
     window: tuple[float, float]
@@ -57,6 +63,9 @@ class Sweep:
     shard: bool
     scatter: str | None = None  # the scatter diagram file, when the cases are its cells
     case_results: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "base_raw", frozen_value(self.base_raw))
 
     @property
     def shape(self) -> tuple[int, ...]:
