@@ -11,6 +11,7 @@ Imports :mod:`vivjax._errors`, :mod:`vivjax._io.records`, :mod:`vivjax._model`,
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, cast
 
 import equinox as eqx
@@ -57,14 +58,14 @@ def set_lift_modes(models: list[Model], dof: str | None = None) -> list[Model]:
     return [with_lift_modes(m, m.boundary.anchor) for m in models]
 
 
-def _record_hydrodynamics(record: Record, hydrodynamics: dict | None) -> dict:
+def _record_hydrodynamics(record: Record, hydrodynamics: Mapping | None) -> dict:
     """``hydrodynamics`` with the record's ``/model`` ``roughness_kd`` and
     ``turbulence_intensity``, where the record gives them, as ``roughness`` and
     ``turbulence_intensity`` (the record wins over the config: it is what was tested). Keys
     set to None (a default not given) are dropped, so a validated table validates again."""
 
-    def given(d: dict) -> dict:
-        return {k: given(v) if isinstance(v, dict) else v for k, v in d.items() if v is not None}
+    def given(d: Mapping) -> dict:
+        return {k: given(v) if isinstance(v, Mapping) else v for k, v in d.items() if v is not None}
 
     out = given(dict(hydrodynamics or {}))
     if record.model.roughness_kd is not None:
