@@ -86,31 +86,27 @@ def _scale(ds, name, units, long_name):
     return ds
 
 
+#: the dimension scales of a layout root: dimension -> what its arc length is that of
+_ARC_LENGTH_OF = {
+    "nodes": "node from the bottom end",
+    "segments": "segment midpoint",
+    "joints": "joint",
+}
+
+
 def _write_axes(root, arc):
     """Dimension scales of one layout root (the file root or /static)."""
-    g = root.require_group("nodes")
-    nodes = _scale(
-        g.create_dataset("arc_length", data=arc["nodes"]),
-        "nodes_arc_length",
-        "m",
-        "unstretched arc length of the node from the bottom end",
-    )
-    g = root.require_group("segments")
-    segs = _scale(
-        g.create_dataset("arc_length", data=arc["segments"]),
-        "segments_arc_length",
-        "m",
-        "unstretched arc length of the segment midpoint",
-    )
-    g = root.require_group("joints")
-    joints = _scale(
-        g.create_dataset("arc_length", data=arc["joints"]),
-        "joints_arc_length",
-        "m",
-        "unstretched arc length of the joint",
-    )
+    scales = {}
+    for dim, what in _ARC_LENGTH_OF.items():
+        g = root.require_group(dim)
+        scales[dim] = _scale(
+            g.create_dataset("arc_length", data=arc[dim]),
+            f"{dim}_arc_length",
+            "m",
+            f"unstretched arc length of the {what}",
+        )
     root.require_group("reactions")
-    return {"nodes": nodes, "segments": segs, "joints": joints}
+    return scales
 
 
 def _component_scale(g):
