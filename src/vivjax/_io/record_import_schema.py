@@ -347,7 +347,7 @@ def load_import_metadata(path: str | Path) -> dict:
     **Raises:** :class:`vivjax._io.schema.ConfigError` with one line per problem.
     """
     raw, _, _ = read_config_file(path, "import metadata")
-    return validate(IMPORT_SCHEMA, raw, _cross_checks, source=str(path))
+    return validate(IMPORT_SCHEMA, raw, _cross_checks, source=str(path), frozen=True)
 
 
 def _channels(cfg: dict) -> list[list[_Channel]]:
