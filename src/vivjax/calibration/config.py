@@ -32,6 +32,7 @@ import numpy as np
 from vivjax.calibration.losses import FLEXIBLE_TERMS, TERMS
 from vivjax.calibration.modal import MODE_SHAPES
 from vivjax.calibration.parameters import (
+    EXCITATION_CURVE_KEYS,
     LIFT_CONSTANT_KEYS,
     LIFT_TABLE_GROUPS,
     LIFT_TABLE_KEYS,
@@ -73,7 +74,12 @@ __all__ = [
 #: Every loss term a config may name (rigid-cylinder and flexible-riser terms).
 ALL_TERMS: tuple[str, ...] = tuple(dict.fromkeys((*TERMS, *FLEXIBLE_TERMS)))
 #: Every coefficient a config may fit.
-PARAMETER_KEYS: tuple[str, ...] = (*COEFFICIENT_KEYS, *LIFT_CONSTANT_KEYS, *LIFT_TABLE_KEYS)
+PARAMETER_KEYS: tuple[str, ...] = (
+    *COEFFICIENT_KEYS,
+    *LIFT_CONSTANT_KEYS,
+    *LIFT_TABLE_KEYS,
+    *EXCITATION_CURVE_KEYS,
+)
 
 
 class CalibrationConfigError(ConfigError):
@@ -517,7 +523,7 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
                     f"calibration.parameters.{key}: needs calibration.hydrodynamics.lift_model"
                     f".model = 'wake_oscillator' (it is {lift_name!r})"
                 )
-            if key in LIFT_TABLE_KEYS and lift_name != "response":
+            if (key in LIFT_TABLE_KEYS or key in EXCITATION_CURVE_KEYS) and lift_name != "response":
                 add(
                     f"calibration.parameters.{key}: needs calibration.hydrodynamics.lift_model"
                     f".model = 'response' (it is {lift_name!r})"
@@ -527,6 +533,14 @@ def _rules(sec: dict, free_lists: dict, raw, base_dir: Path, add) -> tuple[Param
                 add(
                     f"calibration.parameters.{key}: is written to group {group!r} of the "
                     f"fitted-table file, as is calibration.parameters.{group}; fit one of them"
+                )
+        curve = [k for k in sec["parameters"] if k in EXCITATION_CURVE_KEYS]
+        for other in ("excitation", "lift"):
+            if curve and other in sec["parameters"]:
+                add(
+                    f"calibration.parameters.{', '.join(curve)}: the excitation curve's "
+                    "table is written to group 'lift' of the fitted-table file, as is "
+                    f"calibration.parameters.{other}; fit one of them"
                 )
         lift_key = "calibration.hydrodynamics.lift_model.model"
         for spec in specs:

@@ -36,7 +36,11 @@ from vivjax.calibration.losses import (
 )
 from vivjax.calibration.noise import WARNING, NoiseCheck
 from vivjax.calibration.optimise import FitResult
-from vivjax.calibration.parameters import LIFT_CONSTANT_KEYS, LIFT_TABLE_GROUPS
+from vivjax.calibration.parameters import (
+    EXCITATION_CURVE_KEYS,
+    LIFT_CONSTANT_KEYS,
+    LIFT_TABLE_GROUPS,
+)
 from vivjax.calibration.problem import CalibrationProblem
 from vivjax.calibration.setups import CHANNELS
 from vivjax.io.tables import save_tables
@@ -75,7 +79,9 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
     """The fitted coefficients as tables, by group of the fitted-table file (a constant
     becomes a one-point reynolds table at the geometric mean Re of the runs, constant
     everywhere). The excitation table of the response lift model goes to group ``lift``,
-    where ``hydrodynamics.lift_model.excitation = "<file>.h5"`` reads it."""
+    where ``hydrodynamics.lift_model.excitation = "<file>.h5"`` reads it; so does the
+    excitation curve family's table (its parameters fitted, sampled on the built-in
+    grid) when the curve's parameters are calibrated."""
     reynolds = [n["reynolds"] for notes in problem.notes for n in notes]
     re_mid = float(np.exp(np.mean(np.log(np.maximum(reynolds, 1.0)))))
     source = (
@@ -91,6 +97,12 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
         else:
             table = problem.parameters.coefficient(spec, np.asarray(values[spec.key]), source)
             out[_group(spec.key)] = table
+    curve = problem.parameters.excitation_curve(
+        {k: jnp.asarray(v) for k, v in values.items()},
+        source.replace("vivjax calibrate:", "vivjax calibrate, excitation curve family:", 1),
+    )
+    if curve is not None:
+        out["lift"] = jax.tree.map(np.asarray, curve)
     return out
 
 
@@ -143,7 +155,8 @@ def write_fit(
                         f"1 where the {key} value is identified by the data or fixed, else 0"
                     )
             g = f.create_group("fit")
-            lift_keys = [k for k in problem.parameters.keys if k in LIFT_CONSTANT_KEYS]
+            scalars = (*LIFT_CONSTANT_KEYS, *EXCITATION_CURVE_KEYS)
+            lift_keys = [k for k in problem.parameters.keys if k in scalars]
             if lift_keys:
                 lm = g.create_group("lift_model")
                 for key in lift_keys:
@@ -151,6 +164,8 @@ def write_fit(
                     ds.attrs["units"] = "1"
                     ds.attrs["long_name"] = (
                         f"fitted wake-oscillator constant {LIFT_CONSTANT_KEYS[key]}"
+                        if key in LIFT_CONSTANT_KEYS
+                        else f"fitted excitation curve parameter {EXCITATION_CURVE_KEYS[key]}"
                     )
                     if result.covariance is not None:
                         ds.attrs["variance"] = float(result.covariance[key][0, 0])

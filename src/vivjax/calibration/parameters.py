@@ -21,10 +21,13 @@ The wake-oscillator constants A, epsilon and CL0 (:data:`LIFT_CONSTANT_KEYS`) ar
 parameters too: constants placed into each model's
 :class:`~vivjax.physics.lift.WakeOscillatorLift`; so is the excitation table
 Ce(A/D, f D / U) of the :class:`~vivjax.physics.lift.ResponseLift` (:data:`LIFT_TABLE_KEYS`:
-axes reynolds with one point, amplitude_ratio, frequency_ratio). Both are placed by
-:meth:`Parameters.lift_fields`.
+axes reynolds with one point, amplitude_ratio, frequency_ratio), and the parameters of
+the excitation curve family (:data:`EXCITATION_CURVE_KEYS`, constants): with any of them
+Ce is :func:`~vivjax.physics.builtin_tables.excitation_curve_table` of their values (the
+others at :data:`~vivjax.physics.builtin_tables.EXCITATION_CURVE_DEFAULTS`). All are
+placed by :meth:`Parameters.lift_fields`.
 
-Imports :mod:`vivjax.model` and :mod:`vivjax.physics.coefficients` only.
+Imports :mod:`vivjax.model` and :mod:`vivjax.physics` (coefficients, builtin_tables) only.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vivjax.model import Hydrodynamics
+from vivjax.physics.builtin_tables import EXCITATION_CURVE_DEFAULTS, excitation_curve_table
 from vivjax.physics.coefficients import (
     AXIS_NAMES,
     COEFFICIENT_KEYS,
@@ -46,6 +50,7 @@ from vivjax.physics.coefficients import (
 )
 
 __all__ = [
+    "EXCITATION_CURVE_KEYS",
     "LIFT_CONSTANT_KEYS",
     "LIFT_TABLE_GROUPS",
     "LIFT_TABLE_KEYS",
@@ -70,6 +75,11 @@ LIFT_TABLE_AXES = ("amplitude_ratio", "frequency_ratio")
 #: The group of the fitted-table file a lift-model table is written to: the group that
 #: ``hydrodynamics.lift_model.excitation = "<file>.h5"`` reads.
 LIFT_TABLE_GROUPS = {"excitation": "lift"}
+#: The parameters of the excitation curve family: parameter key -> argument of
+#: :func:`~vivjax.physics.builtin_tables.excitation_curve`. Constants; they need
+#: ``lift_model = {model = "response"}``; the curve sampled on the built-in grid replaces
+#: the model's ``excitation`` and is written to group ``lift`` of the fitted-table file.
+EXCITATION_CURVE_KEYS = {f"excitation_{name}": name for name in EXCITATION_CURVE_DEFAULTS}
 
 
 @dataclass(frozen=True)
@@ -109,11 +119,16 @@ class ParameterSpec:
         """Problems with this spec, each naming its config key (empty when fine)."""
         where = f"calibration.parameters.{self.key}"
         out = []
-        known = (*COEFFICIENT_KEYS, *LIFT_CONSTANT_KEYS, *LIFT_TABLE_KEYS)
+        known = (*COEFFICIENT_KEYS, *LIFT_CONSTANT_KEYS, *LIFT_TABLE_KEYS, *EXCITATION_CURVE_KEYS)
         if self.key not in known:
             out.append(f"{where}: unknown coefficient key; allowed: {', '.join(known)}")
         if self.key in LIFT_CONSTANT_KEYS and self.reynolds is not None:
             out.append(f"{where}.reynolds: a lift-model constant has no Reynolds grid")
+        if self.key in EXCITATION_CURVE_KEYS and self.reynolds is not None:
+            out.append(
+                f"{where}.reynolds: a parameter of the excitation curve is a constant "
+                "(no Reynolds grid or further axes)"
+            )
         if self.key in LIFT_TABLE_KEYS:
             names = tuple(name for name, _ in self.axes)
             if self.reynolds is None or self.reynolds.size != 1:
@@ -250,7 +265,22 @@ class Parameters:
     def table_specs(self) -> tuple[ParameterSpec, ...]:
         """The specs saved as tables: the hydrodynamic coefficients and the lift-model
         tables (:data:`LIFT_TABLE_KEYS`)."""
-        return tuple(s for s in self.specs if s.key not in LIFT_CONSTANT_KEYS)
+        scalars = (*LIFT_CONSTANT_KEYS, *EXCITATION_CURVE_KEYS)
+        return tuple(s for s in self.specs if s.key not in scalars)
+
+    @property
+    def curve_specs(self) -> tuple[ParameterSpec, ...]:
+        """The specs of the excitation curve's parameters (:data:`EXCITATION_CURVE_KEYS`)."""
+        return tuple(s for s in self.specs if s.key in EXCITATION_CURVE_KEYS)
+
+    def excitation_curve(self, values: dict, source: str | None = None):
+        """The excitation table of the curve family at ``values`` (the curve parameters
+        that are not calibrated at their defaults); None without curve parameters."""
+        specs = self.curve_specs
+        if not specs:
+            return None
+        params = {EXCITATION_CURVE_KEYS[s.key]: jnp.reshape(values[s.key], ()) for s in specs}
+        return excitation_curve_table(source, **params)
 
     def hydrodynamics(self, base: Hydrodynamics, values: dict) -> Hydrodynamics:
         """``base`` with each calibrated coefficient replaced by ``values``."""
@@ -263,13 +293,17 @@ class Parameters:
     def lift_fields(self, values: dict) -> dict:
         """Lift-model field name -> its calibrated value: a scalar for each lift constant
         (:data:`LIFT_CONSTANT_KEYS`), a :class:`CoefficientTable` for each lift table
-        (:data:`LIFT_TABLE_KEYS`)."""
+        (:data:`LIFT_TABLE_KEYS`) and, with curve parameters (:data:`EXCITATION_CURVE_KEYS`),
+        ``excitation`` the curve's table (:meth:`excitation_curve`)."""
         out = {}
         for s in self.specs:
             if s.key in LIFT_CONSTANT_KEYS:
                 out[LIFT_CONSTANT_KEYS[s.key]] = jnp.reshape(values[s.key], ())
             elif s.key in LIFT_TABLE_KEYS:
                 out[LIFT_TABLE_KEYS[s.key]] = self.coefficient(s, values[s.key])
+        curve = self.excitation_curve(values)
+        if curve is not None:
+            out["excitation"] = curve
         return out
 
     def smoothness_residuals(self, values: dict):

@@ -8,15 +8,21 @@
   CICIND lift curve (a vivjax modelling choice).
 - ``strouhal`` / ``"default"``: 0.2 subcritical, 0.27 transcritical (Roshko 1961).
 - excitation Ce(A/D, f D / U) of the ``response`` lift model, ``"synthetic"``
-  (:func:`excitation_table`): a SYNTHETIC curve family, not data.
+  (:func:`excitation_table`): a SYNTHETIC curve family, not data; the family itself,
+  :func:`excitation_curve`, with six parameters (:data:`EXCITATION_CURVE_DEFAULTS`, the
+  values of ``"synthetic"``), sampled on the built-in grid by
+  :func:`excitation_curve_table` (what calibration fits with the ``excitation_*`` keys).
 
-Sources and values: ``docs/references.md``. Imports only :mod:`vivjax.physics.coefficients`.
+Sources and values: ``docs/references.md``. Imports only :mod:`jax.numpy` and
+:mod:`vivjax.physics.coefficients`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+
+import jax.numpy as jnp
 
 from vivjax.physics.coefficients import COEFFICIENT_KEYS, CONFIG_SECTION, CoefficientTable
 
@@ -169,6 +175,70 @@ def _synthetic_excitation() -> CoefficientTable:
         ((1.0e4,), _EXCITATION_AMPLITUDE, _EXCITATION_FREQUENCY),
         values,
         _EXCITATION_SOURCE,
+        "excitation",
+    )
+
+
+#: Parameters of the excitation curve family (:func:`excitation_curve`) and their values
+#: in the built-in ``"synthetic"`` table: 3.2 (a + 0.1)(0.9 - a) = 0.8 (1 - ((a - 0.4) / 0.5)^2).
+EXCITATION_CURVE_DEFAULTS: dict[str, float] = {
+    "ce_max": 0.8,
+    "amplitude_peak": 0.4,
+    "amplitude_zero": 0.9,
+    "frequency_centre": 0.17,
+    "frequency_width": 0.05,
+    "damping": 0.5,
+}
+
+
+def excitation_curve(
+    amplitude_ratio,
+    frequency_ratio,
+    *,
+    ce_max,
+    amplitude_peak,
+    amplitude_zero,
+    frequency_centre,
+    frequency_width,
+    damping,
+):
+    """The excitation curve family (docs/calibration.md, "Excitation curve family"):
+
+        Ce(a, f) = b(f) ce_max (1 - ((a - a_p) / (a_0 - a_p))^2) - (1 - b(f)) c_d a,
+        b(f) = exp(-((f - f_c) / f_w)^2)
+
+    a = A/D, f = f D / U; inside the band (b = 1) a parabola in A/D, largest (ce_max) at
+    a_p = ``amplitude_peak`` and zero at a_0 = ``amplitude_zero``, positive at A/D = 0
+    when a_0 > 2 a_p; outside it a damping -c_d A/D. Pure jnp, differentiable in every
+    parameter; :data:`EXCITATION_CURVE_DEFAULTS` gives the built-in ``"synthetic"``."""
+    a = jnp.asarray(amplitude_ratio)
+    band = jnp.exp(-(((frequency_ratio - frequency_centre) / frequency_width) ** 2))
+    shape = 1.0 - ((a - amplitude_peak) / (amplitude_zero - amplitude_peak)) ** 2
+    return band * ce_max * shape - (1.0 - band) * damping * a
+
+
+def excitation_curve_table(source: str | None = None, **parameters) -> CoefficientTable:
+    """:func:`excitation_curve` sampled on the grid of the built-in ``"synthetic"`` table
+    (A/D 0 to 1.4 in steps of 0.1, f D / U 0.08 to 0.30 in steps of 0.02; one Reynolds
+    point), interpolated as any table. Missing parameters take
+    :data:`EXCITATION_CURVE_DEFAULTS`; values may be traced (a fit's parameters)."""
+    unknown = sorted(set(parameters) - set(EXCITATION_CURVE_DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"excitation curve: unknown parameter(s) {unknown}; allowed: "
+            + ", ".join(EXCITATION_CURVE_DEFAULTS)
+        )
+    p = {**EXCITATION_CURVE_DEFAULTS, **parameters}
+    a = jnp.asarray(_EXCITATION_AMPLITUDE, dtype=jnp.result_type(float))[:, None]
+    f = jnp.asarray(_EXCITATION_FREQUENCY, dtype=a.dtype)[None, :]
+    values = excitation_curve(a, f, **p)[None]
+    if source is None:
+        source = "excitation curve family (vivjax.physics.builtin_tables.excitation_curve)"
+    return CoefficientTable(
+        ("reynolds", "amplitude_ratio", "frequency_ratio"),
+        ((1.0e4,), _EXCITATION_AMPLITUDE, _EXCITATION_FREQUENCY),
+        values,
+        source,
         "excitation",
     )
 
