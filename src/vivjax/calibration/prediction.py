@@ -1,5 +1,5 @@
 """Predictions from coefficient tables: the free-vibration response curve of a
-spring-mounted rigid cylinder.
+spring-mounted rigid cylinder, and the RMS strain profile of flexible-riser runs.
 
 A forced-oscillation campaign gives the excitation Ce(A/D, f D / U) and the added mass
 Ca(A/D, f D / U); :func:`free_response_curve` carries them to the free vibration of an
@@ -39,7 +39,13 @@ from vivjax.io.build import build_model, initial_positions
 from vivjax.io.config import parse_config
 from vivjax.solvers.simulate import initial_state, solve_dynamics
 
-__all__ = ["FreeResponseCurve", "free_response_curve", "lock_in_range"]
+__all__ = [
+    "FreeResponseCurve",
+    "StrainPrediction",
+    "flexible_strain_prediction",
+    "free_response_curve",
+    "lock_in_range",
+]
 
 
 @dataclass
@@ -228,3 +234,89 @@ def lock_in_range(curve: FreeResponseCurve, fraction: float = 0.5) -> tuple[floa
     start = cross(i - 1, i) if i > 0 else float("nan")
     end = cross(j, j + 1) if j + 1 < len(a) else float("nan")
     return start, end
+
+
+@dataclass
+class StrainPrediction:
+    """The RMS bending strain of one flexible-riser run over its window: ``run`` and
+    ``record`` (names), ``gauge_arc_length`` (gauges,) m from the bottom end, ``measured``
+    and ``predicted`` (gauges,) RMS about the mean (NaN at a gauge without samples or left
+    out), ``measured_frequency`` and ``predicted_frequency`` (Hz) the dominant cross-flow
+    frequency (the ``frequency`` statistic of the accelerometers; NaN without them)."""
+
+    run: str
+    record: str
+    gauge_arc_length: np.ndarray
+    measured: np.ndarray
+    predicted: np.ndarray
+    measured_frequency: float
+    predicted_frequency: float
+
+    @property
+    def relative_error(self) -> np.ndarray:
+        """predicted / measured - 1 per gauge."""
+        return self.predicted / self.measured - 1.0
+
+    @property
+    def profile_error(self) -> float:
+        """|predicted - measured| / |measured| over the gauges (vector norms): the relative
+        error of the RMS strain profile."""
+        ok = np.isfinite(self.measured) & np.isfinite(self.predicted)
+        diff = self.predicted[ok] - self.measured[ok]
+        return float(np.linalg.norm(diff) / np.linalg.norm(self.measured[ok]))
+
+
+def flexible_strain_prediction(problem, values: dict) -> list[StrainPrediction]:
+    """Simulate every flexible-riser run of ``problem`` (a
+    :class:`~vivjax.calibration.problem.CalibrationProblem`, built as for a fit, over each
+    run's window and after its warm-up) with the coefficient ``values`` (a fit's
+    ``result.values``, or the parameters' values by key) and compare the RMS strain at its
+    gauges with the record's. Runs without strain gauges are skipped."""
+    from vivjax.calibration.losses import (
+        FlexibleRunData,
+        flexible_statistics,
+        simulate_flexible_channels,
+        strain_statistics,
+        with_coefficients,
+    )
+
+    require_x64()
+    values = {k: jnp.asarray(v) for k, v in values.items()}
+    hydro = problem.parameters.hydrodynamics(problem.base_hydrodynamics, values)
+    lift = problem.parameters.lift_fields(values)
+    out = []
+    for b, names, path in zip(
+        problem.batches, problem.run_names, problem.batch_records, strict=True
+    ):
+        if not isinstance(b.data, FlexibleRunData):
+            continue
+        record = problem.records[list(problem.config.records).index(path)]
+        gauges = record.model.gauge_arc_length
+        if gauges is None:
+            continue
+
+        def one(model, data, b=b):
+            obs = simulate_flexible_channels(
+                with_coefficients(model, hydro, lift), data, b.settings
+            )
+            _, freq, *_ = flexible_statistics(obs["acceleration_cf"], obs["axial_tension"], data)
+            return strain_statistics(obs["strain"], data), freq
+
+        sim, freq = eqx.filter_jit(jax.vmap(one))(b.models, b.data)
+        meas, meas_freq = np.asarray(b.data.rms_strain), np.asarray(b.data.frequency)
+        on = np.asarray(jnp.sum(b.data.valid_strain, axis=1) > 0)
+        has_cf = np.asarray(jnp.sum(b.data.valid_cf, axis=(1, 2)) > 0)
+        for i, name in enumerate(names):
+            n = len(gauges)
+            out.append(
+                StrainPrediction(
+                    run=name,
+                    record=Path(path).name,
+                    gauge_arc_length=np.asarray(gauges, dtype=float),
+                    measured=np.where(on[i, :n], np.asarray(meas)[i, :n], np.nan),
+                    predicted=np.where(on[i, :n], np.asarray(sim)[i, :n], np.nan),
+                    measured_frequency=float(meas_freq[i]) if has_cf[i] else math.nan,
+                    predicted_frequency=float(freq[i]) if has_cf[i] else math.nan,
+                )
+            )
+    return out
