@@ -27,6 +27,7 @@ from vivjax.calibration.config import CalibrationConfigError
 from vivjax.calibration.problem import total_loss
 from vivjax.io.records import ModelInfo, Record, Run, write_record
 from vivjax.physics.builtin_tables import (
+    EXCITATION_CURVE_DEFAULTS,
     excitation_curve,
     excitation_curve_table,
     excitation_table,
@@ -275,3 +276,65 @@ lift_model = {{model = "response", excitation = "{out}"}}
     np.testing.assert_allclose(
         np.asarray(model.lift_model.excitation.values), np.asarray(expected.values), rtol=1e-15
     )
+
+
+# --- the twin -------------------------------------------------------------------------------
+
+
+def _truth(problem):
+    """The truth of the shipped records by parameter key: the curve at its defaults,
+    Ca the table ``truth_ca_sheared.h5``."""
+    from vivjax.calibration.parameters import EXCITATION_CURVE_KEYS
+    from vivjax.io.tables import load_table
+
+    ca = load_table(CAMPAIGN / "truth_ca_sheared.h5", "added_mass_normal")
+    out = {}
+    for spec in problem.parameters.specs:
+        if spec.key in EXCITATION_CURVE_KEYS:
+            out[spec.key] = jnp.array([EXCITATION_CURVE_DEFAULTS[EXCITATION_CURVE_KEYS[spec.key]]])
+        else:
+            out[spec.key] = jnp.asarray(ca.values).reshape(-1)
+    return out
+
+
+@pytest.mark.slow  # fit, covariance and prediction of the shipped sheared campaign
+def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run():
+    """calibrate_sheared.toml on the shipped records (2 % noise): every value whose
+    standard deviation is below 1 % is within 3 % of the truth, the Ca entries at A/D 0.6
+    and 1.2 (no run reaches them) are flagged not identified, and the held-out run's RMS
+    strain profile is predicted within 10 %."""
+    import importlib.util
+
+    from vivjax.calibration import fit, fit_uncertainty, load_calibration_config
+    from vivjax.calibration.prediction import flexible_strain_prediction
+
+    problem = build_problem(load_calibration_config(CAMPAIGN / "calibrate_sheared.toml"))
+    result = fit(problem, progress=False)
+    u = fit_uncertainty(problem, result.values)
+    params = problem.parameters
+    fitted = np.asarray(params.free_values({k: jnp.asarray(v) for k, v in result.values.items()}))
+    truth = np.asarray(params.free_values(_truth(problem)))
+    sd = u.standard_deviations / np.abs(truth)
+    for name, f, t, s, ok in zip(u.names, fitted, truth, sd, u.identified, strict=True):
+        print(
+            f"{name}: fitted {f:.5f}, truth {t:.5f}, error {100 * (f / t - 1):+.3f} %, "
+            f"sd {100 * s:.3f} %, identified {ok}"
+        )
+    unreached = {f"added_mass_normal[0, {i}, {j}]" for i in (2, 3) for j in (0, 1, 2)}
+    assert {n for n, ok in zip(u.names, u.identified, strict=True) if not ok} == unreached
+    precise = u.identified & (sd < 0.01)
+    # the four curve parameters and the three Ca entries at A/D = 0.3
+    assert int(np.sum(precise)) == 7
+    np.testing.assert_allclose(fitted[precise], truth[precise], rtol=0.03)
+    spec = importlib.util.spec_from_file_location(
+        "predict_sheared", CAMPAIGN / "predict_sheared.py"
+    )
+    predict = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(predict)
+    (pred,) = flexible_strain_prediction(predict.held_out_problem(), result.values)
+    print(
+        f"held-out {pred.run}: profile error {100 * pred.profile_error:.2f} %, "
+        f"per gauge {np.round(100 * pred.relative_error, 2)} %"
+    )
+    assert pred.run == "t1200_s0.70"
+    assert pred.profile_error < 0.10

@@ -77,6 +77,7 @@ _PUBLIC: dict[str, str] = {
     # parameters
     "LIFT_CONSTANT_KEYS": "vivjax.calibration.parameters",
     "LIFT_TABLE_KEYS": "vivjax.calibration.parameters",
+    "EXCITATION_CURVE_KEYS": "vivjax.calibration.parameters",
     "Parameters": "vivjax.calibration.parameters",
     "ParameterSpec": "vivjax.calibration.parameters",
     # records
@@ -106,6 +107,8 @@ _PUBLIC: dict[str, str] = {
     "FreeResponseCurve": "vivjax.calibration.prediction",
     "free_response_curve": "vivjax.calibration.prediction",
     "lock_in_range": "vivjax.calibration.prediction",
+    "StrainPrediction": "vivjax.calibration.prediction",
+    "flexible_strain_prediction": "vivjax.calibration.prediction",
     # synthetic records
     "synthesize_record": "vivjax.calibration.synth",
     "write_synthetic_record": "vivjax.calibration.synth",
