@@ -184,26 +184,37 @@ transform = "identity"
 """
 
 
-@pytest.mark.slow  # compiles the loss and its gradient through the response lift model
-@pytest.mark.parametrize("parameter", [CE_TABLE, CE_CURVE], ids=["table_entry", "curve"])
-def test_loss_gradient_wrt_ce_matches_central_differences(tmp_path, parameter):
+@pytest.mark.slow  # 3 to 4 min each: compiles the loss and its derivative through the solve
+@pytest.mark.parametrize(
+    ("parameter", "mode"),
+    [(CE_TABLE, "reverse"), (CE_CURVE, "forward")],
+    ids=["table_entry_reverse", "curve_forward"],
+)
+def test_loss_derivative_wrt_ce_matches_central_differences(tmp_path, parameter, mode):
+    """d loss / d Ce of a Ce table entry by reverse mode (``loss_and_grad``'s Adam and
+    L-BFGS) and of the curve's zero crossing by forward mode (the Jacobian of
+    Levenberg-Marquardt and of the covariance) against central differences."""
+    from vivjax.calibration.problem import with_adjoint
+
     path = tmp_path / "tiny.h5"
     tiny_record(path)
     text = f'[calibration]\nrecords = ["{path}"]\n' + TINY_BODY.replace("PARAMETER", parameter)
     problem = build_problem(parse_calibration_config(text, tmp_path))
-    arrays = (problem.base_hydrodynamics, problem.batches)
+    batches = problem.batches if mode == "reverse" else with_adjoint(problem.batches, "forward")
+    arrays = (problem.base_hydrodynamics, batches)
     theta = jnp.asarray(problem.parameters.initial_theta())
     assert theta.shape == (1,)
-    loss = eqx.filter_jit(lambda th: total_loss(th, arrays, problem.parameters, 0.0))
-    grad = float(
-        eqx.filter_jit(jax.grad(lambda th: total_loss(th, arrays, problem.parameters, 0.0)))(theta)[
-            0
-        ]
-    )
+
+    def f(th):
+        return total_loss(th, arrays, problem.parameters, 0.0)
+
+    derivative = jax.grad(f) if mode == "reverse" else jax.jacfwd(f)
+    grad = float(eqx.filter_jit(derivative)(theta)[0])
+    loss = eqx.filter_jit(f)
     h = 1e-4
     fd = (float(loss(theta + h)) - float(loss(theta - h))) / (2 * h)
-    print(f"gradient {grad:.8e}, central difference {fd:.8e}")
-    assert abs(grad) > 1e-6 * float(loss(theta))
+    print(f"{mode} derivative {grad:.8e}, central difference {fd:.8e}")
+    assert abs(fd) > 1e-3 * float(loss(theta))
     assert grad == pytest.approx(fd, rel=1e-5)
 
 
