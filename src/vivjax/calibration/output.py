@@ -97,12 +97,10 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
         else:
             table = problem.parameters.coefficient(spec, np.asarray(values[spec.key]), source)
             out[_group(spec.key)] = table
-    curve = problem.parameters.excitation_curve(
-        {k: jnp.asarray(v) for k, v in values.items()},
-        source.replace("vivjax calibrate:", "vivjax calibrate, excitation curve family:", 1),
-    )
+    curve = problem.parameters.excitation_curve({k: jnp.asarray(v) for k, v in values.items()})
     if curve is not None:
-        out["lift"] = jax.tree.map(np.asarray, curve)
+        source = source.replace("vivjax calibrate:", "vivjax calibrate, excitation curve:", 1)
+        out["lift"] = jax.tree.map(np.asarray, curve.table(source))
     return out
 
 

@@ -23,8 +23,9 @@ parameters too: constants placed into each model's
 Ce(A/D, f D / U) of the :class:`~vivjax.physics.lift.ResponseLift` (:data:`LIFT_TABLE_KEYS`:
 axes reynolds with one point, amplitude_ratio, frequency_ratio), and the parameters of
 the excitation curve family (:data:`EXCITATION_CURVE_KEYS`, constants): with any of them
-Ce is :func:`~vivjax.physics.builtin_tables.excitation_curve_table` of their values (the
-others at :data:`~vivjax.physics.builtin_tables.EXCITATION_CURVE_DEFAULTS`). All are
+Ce is the :class:`~vivjax.physics.builtin_tables.ExcitationCurve` of their values (the
+others at :data:`~vivjax.physics.builtin_tables.EXCITATION_CURVE_DEFAULTS`), evaluated in
+closed form. All are
 placed by :meth:`Parameters.lift_fields`.
 
 Imports :mod:`vivjax.model` and :mod:`vivjax.physics` (coefficients, builtin_tables) only.
@@ -41,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from vivjax.model import Hydrodynamics
-from vivjax.physics.builtin_tables import EXCITATION_CURVE_DEFAULTS, excitation_curve_table
+from vivjax.physics.builtin_tables import EXCITATION_CURVE_DEFAULTS, excitation_curve_module
 from vivjax.physics.coefficients import (
     AXIS_NAMES,
     COEFFICIENT_KEYS,
@@ -273,14 +274,15 @@ class Parameters:
         """The specs of the excitation curve's parameters (:data:`EXCITATION_CURVE_KEYS`)."""
         return tuple(s for s in self.specs if s.key in EXCITATION_CURVE_KEYS)
 
-    def excitation_curve(self, values: dict, source: str | None = None):
-        """The excitation table of the curve family at ``values`` (the curve parameters
-        that are not calibrated at their defaults); None without curve parameters."""
+    def excitation_curve(self, values: dict):
+        """The excitation curve family at ``values``, an
+        :class:`~vivjax.physics.builtin_tables.ExcitationCurve` (the curve parameters that
+        are not calibrated at their defaults); None without curve parameters."""
         specs = self.curve_specs
         if not specs:
             return None
         params = {EXCITATION_CURVE_KEYS[s.key]: jnp.reshape(values[s.key], ()) for s in specs}
-        return excitation_curve_table(source, **params)
+        return excitation_curve_module(**params)
 
     def hydrodynamics(self, base: Hydrodynamics, values: dict) -> Hydrodynamics:
         """``base`` with each calibrated coefficient replaced by ``values``."""
@@ -294,7 +296,7 @@ class Parameters:
         """Lift-model field name -> its calibrated value: a scalar for each lift constant
         (:data:`LIFT_CONSTANT_KEYS`), a :class:`CoefficientTable` for each lift table
         (:data:`LIFT_TABLE_KEYS`) and, with curve parameters (:data:`EXCITATION_CURVE_KEYS`),
-        ``excitation`` the curve's table (:meth:`excitation_curve`)."""
+        ``excitation`` the curve (:meth:`excitation_curve`)."""
         out = {}
         for s in self.specs:
             if s.key in LIFT_CONSTANT_KEYS:

@@ -13,7 +13,7 @@
   values of ``"synthetic"``), sampled on the built-in grid by
   :func:`excitation_curve_table` (what calibration fits with the ``excitation_*`` keys).
 
-Sources and values: ``docs/references.md``. Imports only :mod:`jax.numpy` and
+Sources and values: ``docs/references.md``. Imports only :mod:`equinox`, :mod:`jax.numpy` and
 :mod:`vivjax.physics.coefficients`.
 """
 
@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import equinox as eqx
 import jax.numpy as jnp
 
 from vivjax.physics.coefficients import COEFFICIENT_KEYS, CONFIG_SECTION, CoefficientTable
@@ -215,6 +216,50 @@ def excitation_curve(
     band = jnp.exp(-(((frequency_ratio - frequency_centre) / frequency_width) ** 2))
     shape = 1.0 - ((a - amplitude_peak) / (amplitude_zero - amplitude_peak)) ** 2
     return band * ce_max * shape - (1.0 - band) * damping * a
+
+
+class ExcitationCurve(eqx.Module):
+    """:func:`excitation_curve` as a coefficient of the response lift model, evaluated in
+    closed form (no table interpolation, so its derivatives with respect to the parameters
+    are those of the formula) with A/D and f D / U clamped to the grid of the built-in
+    ``"synthetic"`` table (A/D 0 to 1.4, f D / U 0.08 to 0.30), as that table is clamped
+    beyond its ends. Called as a table: ``curve(reynolds, amplitude_ratio=...,
+    frequency_ratio=...)`` (Re-independent). :meth:`table` samples it on that grid."""
+
+    ce_max: jnp.ndarray
+    amplitude_peak: jnp.ndarray
+    amplitude_zero: jnp.ndarray
+    frequency_centre: jnp.ndarray
+    frequency_width: jnp.ndarray
+    damping: jnp.ndarray
+
+    @property
+    def parameters(self) -> dict:
+        return {name: getattr(self, name) for name in EXCITATION_CURVE_DEFAULTS}
+
+    def __call__(self, reynolds, *, amplitude_ratio, frequency_ratio, **_):
+        a = jnp.clip(amplitude_ratio, _EXCITATION_AMPLITUDE[0], _EXCITATION_AMPLITUDE[-1])
+        f = jnp.clip(frequency_ratio, _EXCITATION_FREQUENCY[0], _EXCITATION_FREQUENCY[-1])
+        return excitation_curve(a, f, **self.parameters)
+
+    def table(self, source: str | None = None) -> CoefficientTable:
+        """The curve sampled on the grid of the built-in ``"synthetic"`` table."""
+        return excitation_curve_table(source, **self.parameters)
+
+
+def excitation_curve_module(**parameters) -> ExcitationCurve:
+    """An :class:`ExcitationCurve`; missing parameters take
+    :data:`EXCITATION_CURVE_DEFAULTS`."""
+    unknown = sorted(set(parameters) - set(EXCITATION_CURVE_DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"excitation curve: unknown parameter(s) {unknown}; allowed: "
+            + ", ".join(EXCITATION_CURVE_DEFAULTS)
+        )
+    p = {**EXCITATION_CURVE_DEFAULTS, **parameters}
+    return ExcitationCurve(
+        **{k: jnp.asarray(v, dtype=jnp.result_type(float)) for k, v in p.items()}
+    )
 
 
 def excitation_curve_table(source: str | None = None, **parameters) -> CoefficientTable:
