@@ -69,6 +69,43 @@ def test_curve_peak_zero_and_damping_in_closed_form():
         excitation_curve_table(peak=0.3)
 
 
+def test_closed_form_curve_is_the_table_at_its_nodes_and_a_model_config_name():
+    """``lift_model.excitation = "synthetic_curve"`` is the family in closed form: equal to
+    the ``synthetic`` table at the table's nodes, clamped beyond them as the table is."""
+    from vivjax.io.build import build_model
+    from vivjax.io.config import parse_config
+    from vivjax.physics.builtin_tables import ExcitationCurve
+
+    cfg = parse_config(
+        """
+[riser]
+length = 10.0
+segments = 2
+outer_diameter = 0.04
+[riser.bottom]
+position = [0.0, 0.0, -10.0]
+[riser.top]
+position = [0.0, 0.0, 0.0]
+[hydrodynamics]
+lift_model = {model = "response", excitation = "synthetic_curve"}
+"""
+    )
+    curve = build_model(cfg)[0].lift_model.excitation
+    assert isinstance(curve, ExcitationCurve)
+    table = excitation_table("synthetic")
+    a, f = np.meshgrid(np.asarray(table.grids[1]), np.asarray(table.grids[2]), indexing="ij")
+    a, f = jnp.asarray(a.ravel()), jnp.asarray(f.ravel())
+    at_nodes = curve(jnp.zeros_like(a), amplitude_ratio=a, frequency_ratio=f)
+    np.testing.assert_allclose(at_nodes, np.asarray(table.values).ravel(), atol=1e-14)
+    beyond = curve(
+        0.0, amplitude_ratio=jnp.array([2.0, -0.1]), frequency_ratio=jnp.array([0.5, 0.0])
+    )
+    edges = table(
+        jnp.zeros(2), amplitude_ratio=jnp.array([2.0, -0.1]), frequency_ratio=jnp.array([0.5, 0.0])
+    )
+    np.testing.assert_allclose(beyond, edges, atol=1e-14)
+
+
 # --- config rules ---------------------------------------------------------------------------
 
 RULES = """[calibration]

@@ -44,7 +44,11 @@ from vivjax.model import (
     Soil,
     StructuralDamping,
 )
-from vivjax.physics.builtin_tables import builtin_table_names, excitation_table
+from vivjax.physics.builtin_tables import (
+    builtin_table_names,
+    excitation_curve_module,
+    excitation_table,
+)
 from vivjax.physics.coefficients import (
     COEFFICIENT_KEYS,
     CoefficientTable,
@@ -259,7 +263,11 @@ def _excitation(
     """An excitation table Ce(A/D, f D / U) at ``key``: the response model's (``builtin``
     :func:`excitation_table`) or the in-line VIV model's (:func:`inline_excitation_table`);
     a built-in name or a table file (CSV, or HDF5 with the table in group ``lift``) with
-    axes reynolds (one point), amplitude_ratio, frequency_ratio."""
+    axes reynolds (one point), amplitude_ratio, frequency_ratio. The response model also
+    takes ``"synthetic_curve"``: the family of ``"synthetic"`` in closed form
+    (:class:`~vivjax.physics.builtin_tables.ExcitationCurve` at its defaults)."""
+    if spec == "synthetic_curve" and builtin is excitation_table:
+        return excitation_curve_module()
     path = Path(spec).expanduser()
     if path.suffix.lower() in (".csv", ".h5", ".hdf5"):
         try:

@@ -451,7 +451,8 @@ SCHEMA: dict = {
                 "",
                 "response: excitation coefficient "
                 "Ce(A/D, f D / U), a built-in name (`synthetic`, a labelled "
-                "synthetic curve family) or a table file with axes reynolds "
+                "synthetic curve family sampled as a table; `synthetic_curve`, the same "
+                "family in closed form) or a table file with axes reynolds "
                 "(one point), amplitude_ratio, frequency_ratio",
             ),
             "filter_cycles": _pos(
