@@ -35,6 +35,13 @@ import jax.numpy as jnp
 import numpy as np
 
 from vivjax._precision import require_x64
+from vivjax.calibration.losses import (
+    FlexibleRunData,
+    flexible_statistics,
+    simulate_flexible_channels,
+    strain_statistics,
+    with_coefficients,
+)
 from vivjax.io.build import build_model, initial_positions
 from vivjax.io.config import parse_config
 from vivjax.solvers.simulate import initial_state, solve_dynamics
@@ -272,14 +279,6 @@ def flexible_strain_prediction(problem, values: dict) -> list[StrainPrediction]:
     run's window and after its warm-up) with the coefficient ``values`` (a fit's
     ``result.values``, or the parameters' values by key) and compare the RMS strain at its
     gauges with the record's. Runs without strain gauges are skipped."""
-    from vivjax.calibration.losses import (
-        FlexibleRunData,
-        flexible_statistics,
-        simulate_flexible_channels,
-        strain_statistics,
-        with_coefficients,
-    )
-
     require_x64()
     values = {k: jnp.asarray(v) for k, v in values.items()}
     hydro = problem.parameters.hydrodynamics(problem.base_hydrodynamics, values)
