@@ -358,6 +358,9 @@ def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run()
 
     problem = build_problem(load_calibration_config(CAMPAIGN / "calibrate_sheared.toml"))
     result = fit(problem, progress=False)
+    print(
+        f"{result.iterations} iterations, loss {result.loss_history[0]:.4e} -> {result.loss_history[-1]:.4e}, {result.message}"
+    )
     u = fit_uncertainty(problem, result.values)
     params = problem.parameters
     fitted = np.asarray(params.free_values({k: jnp.asarray(v) for k, v in result.values.items()}))
