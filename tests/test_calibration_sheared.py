@@ -359,7 +359,8 @@ def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run()
     problem = build_problem(load_calibration_config(CAMPAIGN / "calibrate_sheared.toml"))
     result = fit(problem, progress=False)
     print(
-        f"{result.iterations} iterations, loss {result.loss_history[0]:.4e} -> {result.loss_history[-1]:.4e}, {result.message}"
+        f"{result.iterations} iterations, loss {result.loss_history[0]:.4e} -> "
+        f"{result.loss_history[-1]:.4e}, {result.message}"
     )
     u = fit_uncertainty(problem, result.values)
     params = problem.parameters
