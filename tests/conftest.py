@@ -69,6 +69,7 @@ def pytest_configure(config):
         os.environ[_CACHE_ENV] = folder
         _OWN_CACHE.append(folder)
     os.environ["VIVJAX_CACHE_DIR"] = folder
+    os.environ["VIVJAX_CACHE_MIN_COMPILE_SECS"] = "0.5"  # the CLI, called in-process, too
     jax.config.update("jax_compilation_cache_dir", folder)
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 

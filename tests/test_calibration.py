@@ -18,27 +18,27 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import dict_to_toml
+from vivjax._io.schema import ConfigError
+from vivjax._io.tables import load_table
+from vivjax._physics.builtin_tables import builtin_table
+from vivjax._physics.coefficients import CoefficientTable
+from vivjax._solvers.simulate import default_max_steps
 from vivjax.calibration import (
     CalibrationConfigError,
     build_problem,
-    commands,
     fit,
     gauss_newton_covariance,
     loss_and_grad,
     parse_calibration_config,
-    plots_folder,
     run_residuals,
     synthesize_record,
     total_loss,
     write_record,
 )
-from vivjax.calibration.noise import WARNING as NOISE_WARNING
-from vivjax.io.config import dict_to_toml
-from vivjax.io.schema import ConfigError
-from vivjax.io.tables import load_table
-from vivjax.physics.builtin_tables import builtin_table
-from vivjax.physics.coefficients import CoefficientTable
-from vivjax.solvers.simulate import default_max_steps
+from vivjax.calibration import _commands as commands
+from vivjax.calibration._noise import WARNING as NOISE_WARNING
+from vivjax.calibration._output import plots_folder
 
 RHO, NU, D, L = 1000.0, 1.0e-6, 0.325, 6.3
 GRAD_RTOL_KINEMATIC = 1e-6  # closed-form states: FD error only
@@ -303,7 +303,7 @@ def test_mean_drag_gradient_matches_finite_differences(fixed):
 def test_residuals_square_to_the_loss_with_the_smoothness_penalty(fixed):
     """Levenberg-Marquardt minimises the sum of squares of theta_residuals: the loss the
     gradient methods minimise, smoothness penalty included."""
-    from vivjax.calibration.problem import theta_residuals
+    from vivjax.calibration._problem import theta_residuals
 
     _, problem = fixed
     params = problem.parameters
@@ -524,7 +524,9 @@ def test_synth_model_typo_is_one_did_you_mean_line(tmp_path, capsys):
     path.write_text(dict_to_toml({"synth": synth}))
     assert commands.synth_main(path, tmp_path / "rec.h5") == 2
     err = capsys.readouterr().err.splitlines()
-    assert "vivjax: synth.model.diamter: unknown key (did you mean 'diameter'?)" in err
+    assert (
+        "vivjax: config error: synth.model.diamter: unknown key (did you mean 'diameter'?)" in err
+    )
     assert all(line.startswith("vivjax: ") for line in err)
     assert not (tmp_path / "rec.h5").exists()
 
@@ -580,7 +582,7 @@ def test_missing_output_folder_is_reported_before_any_compile(tmp_path, capsys, 
     assert commands.calibrate_main(cfg, out, progress=False) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1, err
-    assert err[0].startswith("vivjax: output ") and str(out.parent) in err[0]
+    assert err[0].startswith("vivjax: config error: output ") and str(out.parent) in err[0]
     assert "does not exist" in err[0]
 
 
@@ -684,3 +686,44 @@ def test_each_calibration_module_imports_first_in_a_fresh_interpreter():
     for name, proc in procs.items():
         _, err = proc.communicate(timeout=600)
         assert proc.returncode == 0, (name, err.decode()[-2000:])
+
+
+def test_number_or_list_and_window_keys_say_what_is_allowed(tmp_path):
+    """`initial` and `free` take one value or a list, a run's window is [t_start, t_end]:
+    each wrong value is one line naming the key, the value and what is allowed, and the
+    rules of the sound tables still run (the weight of a term not fitted)."""
+    text = config_text(
+        "x.h5",
+        """
+[calibration.parameters.drag_normal]
+reynolds = [1e5, 1e6]
+initial = "x"
+free = [true, 1]
+[calibration.data.run_windows]
+"u1.0" = [2.0, 1.0]
+"u1.2" = [0.5, 3.0]
+[calibration.loss]
+terms = ["time_series"]
+weights = {rms_lift = 2.0}
+""",
+    )
+    with pytest.raises(CalibrationConfigError) as info:
+        parse_calibration_config(text, tmp_path)
+    assert sorted(info.value.problems) == [
+        "calibration.data.run_windows.u1.0 = [2.0, 1.0]: expected [t_start, t_end] with "
+        "t_start < t_end (s)",
+        "calibration.loss.weights.rms_lift = 2.0: 'rms_lift' is not in "
+        "calibration.loss.terms = ['time_series']",
+        "calibration.parameters.drag_normal.free = [True, 1]: expected true, false or a "
+        "non-empty list of them",
+        "calibration.parameters.drag_normal.initial = 'x': expected a number or a non-empty "
+        "list of numbers",
+    ]
+    good = text.replace('initial = "x"', "initial = [1.0, 0.5]").replace(
+        "[true, 1]", "[true, false]"
+    )
+    good = good.replace("[2.0, 1.0]", "[1.0, 2.0]").replace("rms_lift = 2.0", "time_series = 2.0")
+    cfg = parse_calibration_config(good, tmp_path)
+    (spec,) = cfg.parameters
+    assert spec.initial.tolist() == [1.0, 0.5] and spec.free.tolist() == [True, False]
+    assert cfg.run_windows == {"u1.0": (1.0, 2.0), "u1.2": (0.5, 3.0)}

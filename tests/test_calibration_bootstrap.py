@@ -5,18 +5,18 @@ import h5py
 import numpy as np
 import pytest
 
+from vivjax.calibration import _commands as commands
 from vivjax.calibration import (
     bootstrap_uncertainty,
     build_problem,
-    commands,
     fit,
     fit_uncertainty,
     parse_calibration_config,
     synthesize_record,
     write_record,
 )
-from vivjax.calibration.bootstrap import resampled_problem
-from vivjax.calibration.problem import residual_vector
+from vivjax.calibration._bootstrap import resampled_problem
+from vivjax.calibration._problem import residual_vector
 
 SPEEDS = np.linspace(0.3, 1.2, 10)
 CD_TRUE = 1.05

@@ -8,6 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from vivjax._io.config import dict_to_toml
+from vivjax._solvers.simulate import initial_state
 from vivjax.calibration import (
     CalibrationConfigError,
     ModelInfo,
@@ -15,7 +17,6 @@ from vivjax.calibration import (
     Run,
     SetupError,
     build_problem,
-    commands,
     fit,
     flexible_riser_model,
     hydrodynamic_force,
@@ -25,10 +26,9 @@ from vivjax.calibration import (
     rigid_cylinder_model,
     write_record,
 )
-from vivjax.calibration.problem import compiled, theta_residuals
-from vivjax.calibration.synth import current_profile, validate_synth_table
-from vivjax.io.config import dict_to_toml
-from vivjax.solvers.simulate import initial_state
+from vivjax.calibration import _commands as commands
+from vivjax.calibration._problem import compiled, theta_residuals
+from vivjax.calibration._synth import current_profile, validate_synth_table
 
 RHO, NU = 1000.0, 1.0e-6
 D, L = 0.1, 1.0

@@ -22,16 +22,16 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.calibration import build_problem, parse_calibration_config
-from vivjax.calibration.config import CalibrationConfigError
-from vivjax.calibration.problem import total_loss
-from vivjax.io.records import ModelInfo, Record, Run, write_record
-from vivjax.physics.builtin_tables import (
+from vivjax._io.records import ModelInfo, Record, Run, write_record
+from vivjax._physics.builtin_tables import (
     EXCITATION_CURVE_DEFAULTS,
     excitation_curve,
     excitation_curve_table,
     excitation_table,
 )
+from vivjax.calibration import build_problem, parse_calibration_config
+from vivjax.calibration._config import CalibrationConfigError
+from vivjax.calibration._problem import total_loss
 
 CAMPAIGN = Path(__file__).resolve().parents[1] / "calibration" / "flexible_riser"
 
@@ -72,9 +72,9 @@ def test_curve_peak_zero_and_damping_in_closed_form():
 def test_closed_form_curve_is_the_table_at_its_nodes_and_a_model_config_name():
     """``lift_model.excitation = "synthetic_curve"`` is the family in closed form: equal to
     the ``synthetic`` table at the table's nodes, clamped beyond them as the table is."""
-    from vivjax.io.build import build_model
-    from vivjax.io.config import parse_config
-    from vivjax.physics.builtin_tables import ExcitationCurve
+    from vivjax._io.build import build_model
+    from vivjax._io.config import parse_config
+    from vivjax._physics.builtin_tables import ExcitationCurve
 
     cfg = parse_config(
         """
@@ -231,7 +231,7 @@ def test_loss_derivative_wrt_ce_matches_central_differences(tmp_path, parameter,
     """d loss / d Ce of a Ce table entry by reverse mode (``loss_and_grad``'s Adam and
     L-BFGS) and of the curve's zero crossing by forward mode (the Jacobian of
     Levenberg-Marquardt and of the covariance) against central differences."""
-    from vivjax.calibration.problem import with_adjoint
+    from vivjax.calibration._problem import with_adjoint
 
     path = tmp_path / "tiny.h5"
     tiny_record(path)
@@ -268,9 +268,9 @@ free = [false, false, true, true]
 
 @pytest.mark.slow  # 6 to 30 s: the calibration set-up of a flexible riser
 def test_fitted_file_holds_the_curve_table_and_ca_where_the_model_reads_them(tmp_path):
-    from vivjax.calibration.optimise import FitResult
-    from vivjax.calibration.output import write_fit
-    from vivjax.io.tables import load_table
+    from vivjax._io.tables import load_table
+    from vivjax.calibration._optimise import FitResult
+    from vivjax.calibration._output import write_fit
 
     path = tmp_path / "tiny.h5"
     tiny_record(path)
@@ -300,8 +300,8 @@ def test_fitted_file_holds_the_curve_table_and_ca_where_the_model_reads_them(tmp
         assert f["fit/lift_model/excitation_amplitude_zero"][()] == 0.83
         assert f["fit/lift_model/excitation_amplitude_zero"].attrs["units"] == "1"
     # a model config reads both
-    from vivjax.io.build import build_model
-    from vivjax.io.config import parse_config
+    from vivjax._io.build import build_model
+    from vivjax._io.config import parse_config
 
     cfg = parse_config(
         f"""
@@ -332,8 +332,8 @@ lift_model = {{model = "response", excitation = "{out}"}}
 def _truth(problem):
     """The truth of the shipped records by parameter key: the curve at its defaults,
     Ca the table ``truth_ca_sheared.h5``."""
-    from vivjax.calibration.parameters import EXCITATION_CURVE_KEYS
-    from vivjax.io.tables import load_table
+    from vivjax._io.tables import load_table
+    from vivjax.calibration._parameters import EXCITATION_CURVE_KEYS
 
     ca = load_table(CAMPAIGN / "truth_ca_sheared.h5", "added_mass_normal")
     out = {}
@@ -354,7 +354,7 @@ def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run()
     import importlib.util
 
     from vivjax.calibration import fit, fit_uncertainty, load_calibration_config
-    from vivjax.calibration.prediction import flexible_strain_prediction
+    from vivjax.calibration._prediction import flexible_strain_prediction
 
     problem = build_problem(load_calibration_config(CAMPAIGN / "calibrate_sheared.toml"))
     result = fit(problem, progress=False)

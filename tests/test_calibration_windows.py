@@ -18,7 +18,6 @@ from vivjax.calibration import (
     Record,
     Run,
     build_problem,
-    commands,
     estimate_noise_std,
     fit,
     noise_check,
@@ -27,7 +26,8 @@ from vivjax.calibration import (
     simulated_observations,
     write_record,
 )
-from vivjax.calibration.noise import NOISE_FACTOR, WARNING
+from vivjax.calibration import _commands as commands
+from vivjax.calibration._noise import NOISE_FACTOR, WARNING
 
 D, L, MASS, AMPLITUDE = 0.1, 1.0, 10.0, 0.05
 PERIODS = (0.5, 1.0, 2.0)

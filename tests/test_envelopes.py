@@ -1,11 +1,11 @@
-"""Envelopes, RMS A/D of the motion and range graphs (vivjax.post.envelopes)."""
+"""Envelopes, RMS A/D of the motion and range graphs (vivjax.post._envelopes)."""
 
 import jax
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from vivjax.post import envelopes as en
+from vivjax.post import _envelopes as en
 
 jax.config.update("jax_enable_x64", True)
 

@@ -1,10 +1,11 @@
 """The package's import layers (docs/api.md, "Layout"): every import of a vivjax module by
 another, at module level or inside a function, goes down the layers, never up.
 
-The layers, from the bottom: the base modules (no vivjax imports at all); the model and the
-physics (one layer: the model's types hold the physics' interfaces, the physics reads the
-model); the solvers; io; post; the jobs built on them (pipeline and commands, then sweep,
-viv and calibration); the CLI and the package's namespace on top.
+The layers, from the bottom: the base modules (no vivjax imports at all), then ``_exit``
+(the exit statuses of the error families); the model and the physics (one layer: the
+model's types hold the physics' interfaces, the physics reads the model); the solvers; io;
+post; the jobs built on them (pipeline, then sweep, viv and calibration); the CLI (``cli``
+and its verbs, ``_cli``) and the package's namespace on top.
 """
 
 import ast
@@ -13,22 +14,22 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "vivjax"
 
-BASE = {"_version", "_precision", "_lazy", "errors", "progress", "interrupts"}
+BASE = {"_version", "_precision", "_lazy", "_errors", "_progress", "_interrupts", "_workers"}
 #: the layers a layer may import, besides itself
 ALLOWED = {
     **{name: set() for name in BASE},
-    "model": BASE | {"physics"},
-    "physics": BASE | {"model"},
-    "solvers": BASE | {"model", "physics"},
-    "io": BASE | {"model", "physics"},
-    "post": BASE | {"model", "physics", "solvers", "io"},
-    "pipeline": BASE | {"model", "physics", "solvers", "io", "post"},
-    "commands": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
-    "sweep": BASE | {"model", "physics", "solvers", "io", "post", "pipeline"},
-    "viv": BASE | {"model", "physics", "solvers", "io", "post", "pipeline", "commands"},
-    "calibration": BASE | {"model", "physics", "solvers", "io", "post"},
+    "_exit": {"_errors", "_interrupts"},  # the exit statuses of the error families
+    "_model": BASE | {"_physics"},
+    "_physics": BASE | {"_model"},
+    "_solvers": BASE | {"_model", "_physics"},
+    "_io": BASE | {"_exit", "_model", "_physics"},
+    "post": BASE | {"_model", "_physics", "_solvers", "_io"},
+    "_pipeline": BASE | {"_model", "_physics", "_solvers", "_io", "post"},
+    "sweep": BASE | {"_exit", "_model", "_physics", "_solvers", "_io", "post", "_pipeline"},
+    "viv": BASE | {"_model", "_physics", "_solvers", "_io", "post", "_pipeline"},
+    "calibration": BASE | {"_exit", "_model", "_physics", "_solvers", "_io", "post"},
 }
-TOP = {"cli", "__init__"}  # may import anything
+TOP = {"cli", "_cli", "__init__"}  # may import anything
 
 
 def _layer(module: str) -> str:
@@ -100,7 +101,7 @@ def test_no_module_imports_itself_through_others():
 def test_the_rules_reject_an_upward_import(tmp_path):
     """The check itself: a physics module that imports post is reported."""
     module = tmp_path / "bad.py"
-    module.write_text("def f():\n    from vivjax.post.fatigue import miner\n")
+    module.write_text("def f():\n    from vivjax.post._fatigue import miner\n")
     ((line, target),) = _imports(module)
-    assert (line, target) == (2, "vivjax.post.fatigue.miner")
-    assert _layer(target) not in ALLOWED["physics"]
+    assert (line, target) == (2, "vivjax.post._fatigue.miner")
+    assert _layer(target) not in ALLOWED["_physics"]

@@ -20,17 +20,17 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from vivjax.io.build import build_model, initial_positions
-from vivjax.io.config import ConfigError
-from vivjax.io.results_file import ResumeError
-from vivjax.solvers.simulate import initial_state, simulate, solve_dynamics
-from vivjax.solvers.statics import solve_statics
-from vivjax.sweep import command
-from vivjax.sweep.config import RESPONSES, parse_sweep, sweep_markdown
-from vivjax.sweep.distributed import chunk_task
-from vivjax.sweep.plots import plot_sweep
-from vivjax.sweep.responses import case_responses
-from vivjax.sweep.run import SweepInterrupted, make_plan, run_sweep
+from vivjax._io.build import build_model, initial_positions
+from vivjax._io.config import ConfigError
+from vivjax._io.results_file import ResumeError
+from vivjax._solvers.simulate import initial_state, simulate, solve_dynamics
+from vivjax._solvers.statics import solve_statics
+from vivjax.sweep import _command as command
+from vivjax.sweep._config import RESPONSES, parse_sweep, sweep_markdown
+from vivjax.sweep._distributed import chunk_task
+from vivjax.sweep._plots import plot_sweep
+from vivjax.sweep._responses import case_responses
+from vivjax.sweep._run import SweepInterrupted, make_plan, run_sweep
 
 BASE = """
 [environment]
@@ -295,8 +295,8 @@ def test_sharded_over_four_host_devices_equals_unsharded(main, tmp_path):
         import jax
         jax.config.update("jax_enable_x64", True)
         assert len(jax.devices()) == 4, jax.devices()
-        from vivjax.sweep.config import load_sweep
-        from vivjax.sweep.run import chunk_size, run_sweep
+        from vivjax.sweep._config import load_sweep
+        from vivjax.sweep._run import chunk_size, run_sweep
         sweep = load_sweep({str(folder / "sweep.toml")!r})
         assert chunk_size(sweep) == 4
         run_sweep(sweep, {str(tmp_path / "sharded.sweep.h5")!r}, progress=False, modes=False)
@@ -355,6 +355,28 @@ def test_hdf5_opens_in_xarray_with_named_dimensions_and_units(main, tmp_path):
     ]
     assert len(plot_sweep(path, tmp_path / "product_plots")) == 3
     assert np.all(responses_of(path)["case_ok"] == 1)
+
+
+def test_read_sweep_returns_what_the_file_holds(main):
+    from vivjax import read_sweep
+
+    sweep, out = main
+    r = read_sweep(out)
+    assert r.combine == "zip" and r.shape == (3,) and r.base_config_format == "toml"
+    assert r.sweep_config == sweep.text and r.base_config == sweep.base_text
+    assert list(r.parameters) == [p.name for p in sweep.parameters]
+    np.testing.assert_array_equal(r.parameters["environment.current.surface_speed"], [0.8, 1, 1.2])
+    assert r.units["environment.current.surface_speed"] == "m/s"
+    stored = responses_of(out)
+    assert set(r.responses) == set(stored) - {"case_ok"}
+    for name, values in r.responses.items():
+        np.testing.assert_array_equal(values, stored[name], err_msg=name)
+        assert r.units[name] == RESPONSES[name][1], name
+    np.testing.assert_array_equal(r.case_ok, [1, 1, 1])
+    np.testing.assert_array_equal(r.chunk_done, [1, 1])
+    assert r.arc_length["node"].size == 5 and r.units["node_arc_length"] == "m"
+    assert r.time is None and r.time_series == {}
+    assert r.base_data()["riser"]["segments"] == 4
 
 
 @pytest.mark.parametrize(
@@ -450,7 +472,7 @@ def test_command_lines(tmp_path, capsys, monkeypatch):
         "vivjax: config error: sweep.parameters.0.key = 'riser.lenght': unknown "
         "model-config key (did you mean 'riser.length'?)"
     ]
-    monkeypatch.setattr("vivjax.sweep.distributed.dask_available", lambda: False)
+    monkeypatch.setattr("vivjax.sweep._distributed.dask_available", lambda: False)
     args.workers = 2
     assert command.sweep_from_args(args) == 2
     assert capsys.readouterr().err.strip() == (
@@ -461,3 +483,23 @@ def test_command_lines(tmp_path, capsys, monkeypatch):
 def test_docs_hold_the_generated_reference():
     doc = (Path(__file__).resolve().parents[1] / "docs" / "sweep.md").read_text()
     assert doc.endswith(sweep_markdown()), "regenerate docs/sweep.md from sweep_markdown()"
+
+
+def test_a_worker_gets_the_validated_sweep_without_parsing_it(tmp_path, monkeypatch):
+    """The payload of the Dask tasks is the validated sweep: pickled and back it is the
+    same sweep, and no text is parsed or file read on the worker."""
+    import pickle
+
+    from vivjax.sweep import _config as sweep_config
+
+    sweep = load(tmp_path, MAIN)
+    payload = pickle.loads(pickle.dumps(sweep.payload()))
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the worker parsed the sweep again")
+
+    monkeypatch.setattr(sweep_config, "parse_sweep", refuse)
+    again = sweep_config.sweep_from_payload(payload)
+    assert again == sweep
+    assert again.case_config(1).data == sweep.case_config(1).data
+    assert sweep.case_config(1).text == ""  # built from the validated data, no TOML written

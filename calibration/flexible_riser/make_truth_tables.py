@@ -28,8 +28,7 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.io.tables import save_tables  # noqa: E402
-from vivjax.physics.coefficients import CoefficientTable  # noqa: E402
+from vivjax import CoefficientTable, save_tables  # noqa: E402
 
 HERE = Path(__file__).parent
 RE = 1.0e4  # the one Re point of the Re-independent table

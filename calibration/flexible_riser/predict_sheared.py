@@ -7,7 +7,7 @@ Builds the calibration problem of ``calibrate_sheared.toml`` for the run it hold
 the fitted excitation curve and added-mass table (``/fit/lift_model/excitation_*`` and
 group ``added_mass_normal`` of the fitted-table file) and prints the RMS bending strain at
 each gauge, recorded and predicted, and the dominant cross-flow frequency
-(``vivjax.calibration.prediction.flexible_strain_prediction``).
+(``vivjax.calibration.flexible_strain_prediction``).
 """
 
 import argparse
@@ -20,9 +20,12 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration import build_problem, parse_calibration_config  # noqa: E402
-from vivjax.calibration.parameters import EXCITATION_CURVE_KEYS  # noqa: E402
-from vivjax.calibration.prediction import flexible_strain_prediction  # noqa: E402
+from vivjax.calibration import (  # noqa: E402
+    EXCITATION_CURVE_KEYS,
+    build_problem,
+    flexible_strain_prediction,
+    parse_calibration_config,
+)
 
 HERE = Path(__file__).parent
 HELD_OUT = "t1200_s0.70"

@@ -22,7 +22,7 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.calibration import commands  # noqa: E402
+from vivjax.calibration import calibrate_main, synth_main  # noqa: E402
 
 HERE = Path(__file__).parent
 #: the records of each campaign (each made by ``synth_<record>.toml``)
@@ -49,10 +49,8 @@ def main() -> int:
         for name in RECORDS[case]:
             record = HERE / f"{name}.h5"
             if args.resynth or not record.exists():
-                status |= commands.synth_main(HERE / f"synth_{name}.toml", record)
-        status |= commands.calibrate_main(
-            HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5"
-        )
+                status |= synth_main(HERE / f"synth_{name}.toml", record)
+        status |= calibrate_main(HERE / f"calibrate_{case}.toml", HERE / f"fitted_{case}.h5")
         if case == "sheared" and status == 0:
             import predict_sheared
 

@@ -27,6 +27,16 @@ velocity) and falls weakly with A/D: the qualitative trend of the effective adde
 forced cross-flow tests (Gopalkrishnan, MIT PhD thesis 1993; docs/references.md
 #gopalkrishnan-forced-vibration). Its numbers are a modelling choice, not data; unlike the
 measured maps it stays positive (0.33 to 2.0 on the grid), so a log transform may be used.
+
+``truth_cd_inclined.h5``: a SYNTHETIC drag table CD(Re, theta) for the inclined
+fixed-cylinder campaign, on the inclinations theta = 0, 20 and 40 deg from normal flow
+(the table axis ``inclination_deg``, read at the run's inclination):
+
+    CD(Re, theta) = CD_smooth(Re) (1 + 0.2 theta / 40)
+
+By the independence principle (docs/references.md#independence-principle) CD based on the
+normal velocity would not depend on theta; the factor (up to 1.2 at 40 deg) is a
+departure from it that the campaign is to recover, a modelling choice, not a measurement.
 """
 
 from pathlib import Path
@@ -36,9 +46,7 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from vivjax.io.tables import save_tables  # noqa: E402
-from vivjax.physics.builtin_tables import builtin_table  # noqa: E402
-from vivjax.physics.coefficients import CoefficientTable  # noqa: E402
+from vivjax import CoefficientTable, builtin_table, save_tables  # noqa: E402
 
 HERE = Path(__file__).parent
 ROUGHNESS = (0.0, 0.0008, 0.0025)
@@ -46,6 +54,7 @@ RE_GRID = np.geomspace(1.0e4, 5.0e6, 49)
 RESPONSE_RE = 1.0e4  # the one Re point of the Re-independent Ca(A/D, f_hat) table
 RESPONSE_AMPLITUDE = np.round(0.1 * np.arange(15), 12)  # A/D 0 to 1.4
 RESPONSE_FREQUENCY = np.round(0.08 + 0.02 * np.arange(12), 12)  # f D / U 0.08 to 0.30
+INCLINATIONS = (0.0, 20.0, 40.0)  # deg from normal flow, the runs' inclinations
 
 
 def rough_drag(reynolds: np.ndarray, k_over_d: float) -> np.ndarray:
@@ -92,6 +101,23 @@ def added_mass_table() -> CoefficientTable:
     )
 
 
+def inclined_drag_table() -> CoefficientTable:
+    smooth = np.asarray(builtin_table("drag_normal", "dnv_smooth")(RE_GRID))
+    factor = 1.0 + 0.2 * np.asarray(INCLINATIONS) / 40.0
+    source = (
+        "SYNTHETIC: dnv_smooth (DNV-RP-C205) times 1 + 0.2 theta / 40 (theta the inclination "
+        "from normal flow, deg), a departure from the independence principle chosen for the "
+        "twin, not data"
+    )
+    return CoefficientTable(
+        ("reynolds", "inclination_deg"),
+        (RE_GRID, np.asarray(INCLINATIONS)),
+        smooth[:, None] * factor[None, :],
+        source,
+        "drag_normal",
+    )
+
+
 def write_rough() -> None:
     save_tables(HERE / "truth_cd_rough.h5", {"drag_normal": drag_table()})
 
@@ -100,9 +126,14 @@ def write_response() -> None:
     save_tables(HERE / "truth_ca_response.h5", {"added_mass_normal": added_mass_table()})
 
 
+def write_inclined() -> None:
+    save_tables(HERE / "truth_cd_inclined.h5", {"drag_normal": inclined_drag_table()})
+
+
 def main() -> int:
     write_rough()
     write_response()
+    write_inclined()
     return 0
 
 

@@ -1,7 +1,7 @@
 # ruff: noqa: E501
 """Run the vivjax vs MoorDyn benchmarks, print a table and write results.json.
 
-    python experiments/bench/run_all.py            # everything (a few minutes on 2 cores)
+    python experiments/bench/run_all.py            # everything
     python experiments/bench/run_all.py --quick    # 50 and 100 segments, batch of 8 only
 
 Needs the optional extra ``.[bench]`` (moordyn, moorpy). Method and targets: docs/benchmarks.md.
@@ -203,7 +203,7 @@ def main(argv=None) -> dict:
         res["gradient_diffrax"] = timing.gradient(50, 5.0, loop="diffrax", fd=False)
         # each step under jax.checkpoint (O(steps) memory), and the floor of reverse mode
         res["gradient_step_checkpoint"] = timing.gradient(50, 5.0, checkpoint="step", fd=False)
-        # the reverse pass that linearises blocks of steps together (vivjax.solvers.fixed_step)
+        # the reverse pass that linearises blocks of steps together (vivjax._solvers.fixed_step)
         res["gradient_batched"] = timing.gradient(50, 5.0, checkpoint="batched", fd=False)
         res["gradient_floor"] = [timing.gradient_floor(n) for n in (50, 100)]
     if "memory" in run:

@@ -5,7 +5,7 @@ The example riser (``src/vivjax/examples/scr_3000m.toml``: 50 segments, linear c
 fatigue config of ``experiments/scr_3000m/fatigue.toml``, zeta = 0.005, dominant-mode
 rule. Once: statics and the wet modes (every mode, ``solve_modes`` with 3 (N + 1)), timed
 apart. Then for P = 1, 16, 256 profiles, factors on the config's current evenly spaced from
-0.25 to 1.25 with equal probabilities, ``vivjax.viv.profiles.predict_viv_profiles`` with
+0.25 to 1.25 with equal probabilities, ``vivjax.viv._profiles.predict_viv_profiles`` with
 the modes given (the union of candidates, the stress per unit amplitude of every
 candidate, the vmapped response of the profiles in chunks of 64, the long-term damage):
 
@@ -57,21 +57,18 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
 
-    from vivjax.io.config import load_config
-    from vivjax.pipeline import run_statics
-    from vivjax.post.fatigue_config import load_fatigue_config
-    from vivjax.solvers.modes import _modes_model, solve_modes
-    from vivjax.viv.predict import predict_viv
-    from vivjax.viv.profiles import predict_viv_profiles
+    from vivjax import load_config, load_fatigue_config, run_statics, solve_modes
+    from vivjax.viv import predict_viv, predict_viv_profiles
 
     config = load_config(CONFIG)
     fatigue = load_fatigue_config(FATIGUE)
     t0 = time.perf_counter()
     out = run_statics(config)
-    t_statics = time.perf_counter() - t0
     model, r = out.model, out.solution.position
+    t_statics = time.perf_counter() - t0
     t0 = time.perf_counter()
-    modes = solve_modes(_modes_model(model), r, count=3 * model.n_nodes)
+    # the example's Ca is a constant, so these are the modes predict_viv solves for
+    modes = solve_modes(model, r, count=3 * model.n_nodes)
     t_modes = time.perf_counter() - t0
 
     def single():
