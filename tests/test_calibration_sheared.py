@@ -345,12 +345,14 @@ def _truth(problem):
     return out
 
 
-@pytest.mark.slow  # fit, covariance and prediction of the shipped sheared campaign
+@pytest.mark.slow  # the shipped sheared campaign's fit (25 iterations), covariance, prediction
 def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run():
-    """calibrate_sheared.toml on the shipped records (2 % noise): every value whose
-    standard deviation is below 1 % is within 3 % of the truth, the Ca entries at A/D 0.6
-    and 1.2 (no run reaches them) are flagged not identified, and the held-out run's RMS
-    strain profile is predicted within 10 %."""
+    """calibrate_sheared.toml on the shipped records (2 % noise, 22 s, fitted over the
+    steady 10 to 22 s, from a self-excited start): every value whose standard deviation
+    is below 1 % is within 3 % of the truth (the curve at its defaults and the table of
+    make_truth_tables.py), the Ca entries at A/D 0.6 and 1.2 (no run reaches them) are
+    flagged not identified, and the held-out run's RMS strain profile is predicted within
+    10 %."""
     import importlib.util
 
     from vivjax.calibration import fit, fit_uncertainty, load_calibration_config
