@@ -345,7 +345,7 @@ def _truth(problem):
     return out
 
 
-@pytest.mark.slow  # the shipped sheared campaign's fit (25 iterations), covariance, prediction
+@pytest.mark.slow  # the shipped sheared campaign's fit (19 iterations), covariance, prediction
 def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run():
     """calibrate_sheared.toml on the shipped records (2 % noise, 22 s, fitted over the
     steady 10 to 22 s, from a self-excited start): every value whose standard deviation
@@ -364,6 +364,7 @@ def test_sheared_twin_recovers_identified_values_and_predicts_the_held_out_run()
         f"{result.iterations} iterations, loss {result.loss_history[0]:.4e} -> "
         f"{result.loss_history[-1]:.4e}, {result.message}"
     )
+    print("loss history", np.array2string(np.asarray(result.loss_history), precision=3))
     u = fit_uncertainty(problem, result.values)
     params = problem.parameters
     fitted = np.asarray(params.free_values({k: jnp.asarray(v) for k, v in result.values.items()}))
