@@ -17,7 +17,7 @@ from vivjax._io.config import as_array as _f
 from vivjax._io.inputs import read_time_table, resolve_path
 from vivjax._io.tables import load_table, resolve_coefficient
 from vivjax._model import Hydrodynamics
-from vivjax._physics.builtin_tables import excitation_table
+from vivjax._physics.builtin_tables import excitation_curve_module, excitation_table
 from vivjax._physics.coefficients import CoefficientTable, ZonedCoefficient, aspect_ratio_factor
 from vivjax._physics.inline import InlineVIV, inline_excitation_table
 from vivjax._physics.lift import (
@@ -85,7 +85,11 @@ def _excitation(
     """An excitation table Ce(A/D, f D / U) at ``key``: the response model's (``builtin``
     :func:`excitation_table`) or the in-line VIV model's (:func:`inline_excitation_table`);
     a built-in name or a table file (CSV, or HDF5 with the table in group ``lift``) with
-    axes reynolds (one point), amplitude_ratio, frequency_ratio."""
+    axes reynolds (one point), amplitude_ratio, frequency_ratio. The response model also
+    takes ``"synthetic_curve"``: the family of ``"synthetic"`` in closed form
+    (:class:`~vivjax._physics.builtin_tables.ExcitationCurve` at its defaults)."""
+    if spec == "synthetic_curve" and builtin is excitation_table:
+        return excitation_curve_module()
     path = Path(spec).expanduser()
     if path.suffix.lower() in (".csv", ".h5", ".hdf5"):
         try:

@@ -102,6 +102,7 @@ _PUBLIC: dict[str, str] = {
     # parameters
     "LIFT_CONSTANT_KEYS": "vivjax.calibration._parameters",
     "LIFT_TABLE_KEYS": "vivjax.calibration._parameters",
+    "EXCITATION_CURVE_KEYS": "vivjax.calibration._parameters",
     "Parameters": "vivjax.calibration._parameters",
     "ParameterSpec": "vivjax.calibration._parameters",
     # records
@@ -131,6 +132,8 @@ _PUBLIC: dict[str, str] = {
     "FreeResponseCurve": "vivjax.calibration._prediction",
     "free_response_curve": "vivjax.calibration._prediction",
     "lock_in_range": "vivjax.calibration._prediction",
+    "StrainPrediction": "vivjax.calibration._prediction",
+    "flexible_strain_prediction": "vivjax.calibration._prediction",
     # synthetic records
     "synthesize_record": "vivjax.calibration._synth",
     "load_synth_config": "vivjax.calibration._synth",

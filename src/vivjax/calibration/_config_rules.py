@@ -18,6 +18,7 @@ from vivjax._io.tables import resolve_coefficient
 from vivjax._physics.coefficients import AXIS_NAMES, COEFFICIENT_KEYS
 from vivjax.calibration._config_schema import ALL_TERMS, SCHEMA
 from vivjax.calibration._parameters import (
+    EXCITATION_CURVE_KEYS,
     LIFT_CONSTANT_KEYS,
     LIFT_TABLE_GROUPS,
     LIFT_TABLE_KEYS,
@@ -100,7 +101,7 @@ def _rules(sec: dict, raw, base_dir: Path, add) -> tuple[ParameterSpec, ...]:
                     f"calibration.parameters.{key}: needs calibration.hydrodynamics.lift_model"
                     f".model = 'wake_oscillator' (it is {lift_name!r})"
                 )
-            if key in LIFT_TABLE_KEYS and lift_name != "response":
+            if (key in LIFT_TABLE_KEYS or key in EXCITATION_CURVE_KEYS) and lift_name != "response":
                 add(
                     f"calibration.parameters.{key}: needs calibration.hydrodynamics.lift_model"
                     f".model = 'response' (it is {lift_name!r})"
@@ -110,6 +111,14 @@ def _rules(sec: dict, raw, base_dir: Path, add) -> tuple[ParameterSpec, ...]:
                 add(
                     f"calibration.parameters.{key}: is written to group {group!r} of the "
                     f"fitted-table file, as is calibration.parameters.{group}; fit one of them"
+                )
+        curve = [k for k in sec["parameters"] if k in EXCITATION_CURVE_KEYS]
+        for other in ("excitation", "lift"):
+            if curve and other in sec["parameters"]:
+                add(
+                    f"calibration.parameters.{', '.join(curve)}: the excitation curve's "
+                    "table is written to group 'lift' of the fitted-table file, as is "
+                    f"calibration.parameters.{other}; fit one of them"
                 )
         lift_key = "calibration.hydrodynamics.lift_model.model"
         for spec in specs:

@@ -14,7 +14,12 @@ from vivjax._io.schema import positive as _pos
 from vivjax._physics.coefficients import AXIS_NAMES, COEFFICIENT_KEYS
 from vivjax.calibration._losses import FLEXIBLE_TERMS, TERMS
 from vivjax.calibration._modal import MODE_SHAPES
-from vivjax.calibration._parameters import LIFT_CONSTANT_KEYS, LIFT_TABLE_KEYS, TRANSFORMS
+from vivjax.calibration._parameters import (
+    EXCITATION_CURVE_KEYS,
+    LIFT_CONSTANT_KEYS,
+    LIFT_TABLE_KEYS,
+    TRANSFORMS,
+)
 from vivjax.calibration._setups import CHANNELS, ORIENTATIONS
 
 __all__ = ["ALL_TERMS", "PARAMETER_KEYS", "PARAMETER_SCHEMA", "RUNS_PER_BATCH", "SCHEMA"]
@@ -24,7 +29,12 @@ ALL_TERMS: tuple[str, ...] = tuple(dict.fromkeys((*TERMS, *FLEXIBLE_TERMS)))
 #: Runs of a record simulated together by Adam and Levenberg-Marquardt, by default.
 RUNS_PER_BATCH = 8
 #: Every coefficient a config may fit.
-PARAMETER_KEYS: tuple[str, ...] = (*COEFFICIENT_KEYS, *LIFT_CONSTANT_KEYS, *LIFT_TABLE_KEYS)
+PARAMETER_KEYS: tuple[str, ...] = (
+    *COEFFICIENT_KEYS,
+    *LIFT_CONSTANT_KEYS,
+    *LIFT_TABLE_KEYS,
+    *EXCITATION_CURVE_KEYS,
+)
 
 
 #: One ``[calibration.parameters.<key>]`` table. ``initial`` may also be a list (one value

@@ -39,7 +39,11 @@ from vivjax.calibration._losses import (
 )
 from vivjax.calibration._noise import WARNING, NoiseCheck
 from vivjax.calibration._optimise import FitResult
-from vivjax.calibration._parameters import LIFT_CONSTANT_KEYS, LIFT_TABLE_GROUPS
+from vivjax.calibration._parameters import (
+    EXCITATION_CURVE_KEYS,
+    LIFT_CONSTANT_KEYS,
+    LIFT_TABLE_GROUPS,
+)
 from vivjax.calibration._problem import CalibrationProblem
 from vivjax.calibration._setups import CHANNELS
 
@@ -76,7 +80,9 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
     """The fitted coefficients as tables, by group of the fitted-table file (a constant
     becomes a one-point reynolds table at the geometric mean Re of the runs, constant
     everywhere). The excitation table of the response lift model goes to group ``lift``,
-    where ``hydrodynamics.lift_model.excitation = "<file>.h5"`` reads it."""
+    where ``hydrodynamics.lift_model.excitation = "<file>.h5"`` reads it; so does the
+    excitation curve family's table (its parameters fitted, sampled on the built-in
+    grid) when the curve's parameters are calibrated."""
     reynolds = [n["reynolds"] for notes in problem.notes for n in notes]
     re_mid = float(np.exp(np.mean(np.log(np.maximum(reynolds, 1.0)))))
     source = (
@@ -93,6 +99,10 @@ def fitted_tables(problem: CalibrationProblem, values: dict) -> dict[str, Coeffi
             table = problem.parameters.coefficient(spec, np.asarray(values[spec.key]), source)
             assert isinstance(table, CoefficientTable)  # spec.reynolds is set
             out[_group(spec.key)] = table
+    curve = problem.parameters.excitation_curve({k: jnp.asarray(v) for k, v in values.items()})
+    if curve is not None:
+        source = source.replace("vivjax calibrate:", "vivjax calibrate, excitation curve:", 1)
+        out["lift"] = jax.tree.map(np.asarray, curve.table(source))
     return out
 
 
@@ -149,7 +159,8 @@ def write_fit(
                         f"1 where the {key} value is identified by the data or fixed, else 0",
                     )
             g = f.create_group("fit")
-            lift_keys = [k for k in problem.parameters.keys if k in LIFT_CONSTANT_KEYS]
+            scalars = (*LIFT_CONSTANT_KEYS, *EXCITATION_CURVE_KEYS)
+            lift_keys = [k for k in problem.parameters.keys if k in scalars]
             if lift_keys:
                 lm = g.create_group("lift_model")
                 for key in lift_keys:
@@ -157,7 +168,9 @@ def write_fit(
                         lm,
                         key,
                         np.asarray(result.values[key]).reshape(()),
-                        f"fitted wake-oscillator constant {LIFT_CONSTANT_KEYS[key]}",
+                        f"fitted wake-oscillator constant {LIFT_CONSTANT_KEYS[key]}"
+                        if key in LIFT_CONSTANT_KEYS
+                        else f"fitted excitation curve parameter {EXCITATION_CURVE_KEYS[key]}",
                     )
                     if result.covariance is not None:
                         ds.attrs["variance"] = float(result.covariance[key][0, 0])
