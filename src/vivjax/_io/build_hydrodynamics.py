@@ -17,7 +17,11 @@ from vivjax._io.config import as_array as _f
 from vivjax._io.inputs import read_time_table, resolve_path
 from vivjax._io.tables import load_table, resolve_coefficient
 from vivjax._model import Hydrodynamics
-from vivjax._physics.builtin_tables import excitation_curve_module, excitation_table
+from vivjax._physics.builtin_tables import (
+    ExcitationCurve,
+    excitation_curve_module,
+    excitation_table,
+)
 from vivjax._physics.coefficients import CoefficientTable, ZonedCoefficient, aspect_ratio_factor
 from vivjax._physics.inline import InlineVIV, inline_excitation_table
 from vivjax._physics.lift import (
@@ -79,17 +83,23 @@ def unsupplied_axes(key: str, axes, lift_model: str, lift_key: str = "") -> str 
     )
 
 
+def _response_excitation(spec: str, base_dir: Path) -> CoefficientTable | ExcitationCurve:
+    """The response lift model's excitation at ``hydrodynamics.lift_model.excitation``: a
+    table (:func:`_excitation`), or ``"synthetic_curve"``, the family of ``"synthetic"`` in
+    closed form (:class:`~vivjax._physics.builtin_tables.ExcitationCurve` at its
+    defaults)."""
+    if spec == "synthetic_curve":
+        return excitation_curve_module()
+    return _excitation(spec, base_dir)
+
+
 def _excitation(
     spec: str, base_dir: Path, key="hydrodynamics.lift_model.excitation", builtin=excitation_table
 ) -> CoefficientTable:
     """An excitation table Ce(A/D, f D / U) at ``key``: the response model's (``builtin``
     :func:`excitation_table`) or the in-line VIV model's (:func:`inline_excitation_table`);
     a built-in name or a table file (CSV, or HDF5 with the table in group ``lift``) with
-    axes reynolds (one point), amplitude_ratio, frequency_ratio. The response model also
-    takes ``"synthetic_curve"``: the family of ``"synthetic"`` in closed form
-    (:class:`~vivjax._physics.builtin_tables.ExcitationCurve` at its defaults)."""
-    if spec == "synthetic_curve" and builtin is excitation_table:
-        return excitation_curve_module()
+    axes reynolds (one point), amplitude_ratio, frequency_ratio."""
     path = Path(spec).expanduser()
     if path.suffix.lower() in (".csv", ".h5", ".hdf5"):
         try:
@@ -156,7 +166,7 @@ def lift_model(
         freq = cfg_lift["frequencies"]
         k = len(freq) if freq is not None else cfg_lift["modes"]
         return ModalResponseLift(
-            excitation=_excitation(cfg_lift["excitation"], base_dir),
+            excitation=_response_excitation(cfg_lift["excitation"], base_dir),
             filter_cycles=_f(cfg_lift["filter_cycles"]),
             blend_amplitude=_f(cfg_lift["strouhal_blend_amplitude"]),
             initial_phase=phases,
@@ -167,7 +177,7 @@ def lift_model(
         )
     if name == "response":
         return ResponseLift(
-            excitation=_excitation(cfg_lift["excitation"], base_dir),
+            excitation=_response_excitation(cfg_lift["excitation"], base_dir),
             filter_cycles=_f(cfg_lift["filter_cycles"]),
             blend_amplitude=_f(cfg_lift["strouhal_blend_amplitude"]),
             initial_phase=phases,

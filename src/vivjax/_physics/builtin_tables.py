@@ -22,10 +22,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-import equinox as eqx
 import jax.numpy as jnp
 
-from vivjax._physics.coefficients import COEFFICIENT_KEYS, CONFIG_SECTION, CoefficientTable
+from vivjax._physics.coefficients import (
+    COEFFICIENT_KEYS,
+    CONFIG_SECTION,
+    AbstractCoefficient,
+    CoefficientTable,
+)
 
 # --------------------------------------------------------------------------------------
 # Built-in tables
@@ -218,7 +222,7 @@ def excitation_curve(
     return band * ce_max * shape - (1.0 - band) * damping * a
 
 
-class ExcitationCurve(eqx.Module):
+class ExcitationCurve(AbstractCoefficient):
     """:func:`excitation_curve` as a coefficient of the response lift model, evaluated in
     closed form (no table interpolation, so its derivatives with respect to the parameters
     are those of the formula) with A/D and f D / U clamped to the grid of the built-in
@@ -237,7 +241,22 @@ class ExcitationCurve(eqx.Module):
     def parameters(self) -> dict:
         return {name: getattr(self, name) for name in EXCITATION_CURVE_DEFAULTS}
 
-    def __call__(self, reynolds, *, amplitude_ratio, frequency_ratio, **_):
+    def __call__(
+        self,
+        reynolds,
+        *,
+        roughness=None,
+        turbulence_intensity=None,
+        amplitude_ratio=None,
+        frequency_ratio=None,
+        inclination_deg=None,
+    ):
+        """Ce at (A/D, f D / U); the other axes are ignored. **Raises:** `ValueError` when
+        ``amplitude_ratio`` or ``frequency_ratio`` is not given."""
+        if amplitude_ratio is None or frequency_ratio is None:
+            raise ValueError(
+                "excitation curve: needs amplitude_ratio and frequency_ratio (A/D, f D / U)"
+            )
         a = jnp.clip(amplitude_ratio, _EXCITATION_AMPLITUDE[0], _EXCITATION_AMPLITUDE[-1])
         f = jnp.clip(frequency_ratio, _EXCITATION_FREQUENCY[0], _EXCITATION_FREQUENCY[-1])
         return excitation_curve(a, f, **self.parameters)
@@ -247,16 +266,22 @@ class ExcitationCurve(eqx.Module):
         return excitation_curve_table(source, **self.parameters)
 
 
-def excitation_curve_module(**parameters) -> ExcitationCurve:
-    """An :class:`ExcitationCurve`; missing parameters take
-    :data:`EXCITATION_CURVE_DEFAULTS`."""
+def _curve_parameters(parameters: dict) -> dict:
+    """``parameters`` of :func:`excitation_curve` with :data:`EXCITATION_CURVE_DEFAULTS`
+    for the missing ones. **Raises:** `ValueError` naming an unknown parameter."""
     unknown = sorted(set(parameters) - set(EXCITATION_CURVE_DEFAULTS))
     if unknown:
         raise ValueError(
             f"excitation curve: unknown parameter(s) {unknown}; allowed: "
             + ", ".join(EXCITATION_CURVE_DEFAULTS)
         )
-    p = {**EXCITATION_CURVE_DEFAULTS, **parameters}
+    return {**EXCITATION_CURVE_DEFAULTS, **parameters}
+
+
+def excitation_curve_module(**parameters) -> ExcitationCurve:
+    """An :class:`ExcitationCurve`; missing parameters take
+    :data:`EXCITATION_CURVE_DEFAULTS`."""
+    p = _curve_parameters(parameters)
     return ExcitationCurve(
         **{k: jnp.asarray(v, dtype=jnp.result_type(float)) for k, v in p.items()}
     )
@@ -267,13 +292,7 @@ def excitation_curve_table(source: str | None = None, **parameters) -> Coefficie
     (A/D 0 to 1.4 in steps of 0.1, f D / U 0.08 to 0.30 in steps of 0.02; one Reynolds
     point), interpolated as any table. Missing parameters take
     :data:`EXCITATION_CURVE_DEFAULTS`; values may be traced (a fit's parameters)."""
-    unknown = sorted(set(parameters) - set(EXCITATION_CURVE_DEFAULTS))
-    if unknown:
-        raise ValueError(
-            f"excitation curve: unknown parameter(s) {unknown}; allowed: "
-            + ", ".join(EXCITATION_CURVE_DEFAULTS)
-        )
-    p = {**EXCITATION_CURVE_DEFAULTS, **parameters}
+    p = _curve_parameters(parameters)
     a = jnp.asarray(_EXCITATION_AMPLITUDE, dtype=jnp.result_type(float))[:, None]
     f = jnp.asarray(_EXCITATION_FREQUENCY, dtype=a.dtype)[None, :]
     values = excitation_curve(a, f, **p)[None]
